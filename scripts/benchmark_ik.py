@@ -161,6 +161,23 @@ def run_case(key: str, n_poses: int | None, seed: int, repeat: int, check: int) 
     )
 
 
+def _reference_matmul_us(n: int = 2000) -> float:
+    """Median time of one 4x4 numpy matmul: how fast this process runs right now.
+
+    On the 2-core VM the same process runs at one of two speeds (a 4x4 matmul takes
+    about 1.0 or 1.8 µs, steady within a process), which moves every number here by
+    the same factor; quote the calibration with the medians.
+    """
+    T = np.eye(4)
+    out = np.empty(n)
+    clock = time.perf_counter
+    for i in range(n):
+        t0 = clock()
+        T @ T
+        out[i] = clock() - t0
+    return 1e6 * float(np.median(out))
+
+
 def main() -> None:
     """Parse arguments and run the selected cases."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -170,7 +187,10 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1, help="timing passes (best median)")
     parser.add_argument("--check", type=int, default=16, help="solutions FK-checked per pose")
     args = parser.parse_args()
-    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+    print(
+        f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; "
+        f"calibration: 4x4 matmul {_reference_matmul_us():.2f} us"
+    )
     if not os.environ.get("MENAGERIE_ROOT"):
         print("note: MENAGERIE_ROOT is not set; models come from the mujoco-menagerie cache")
     print(
@@ -179,6 +199,7 @@ def main() -> None:
     )
     for key in args.arms:
         run_case(key, args.poses, args.seed, args.repeat, args.check)
+    print(f"calibration at the end: 4x4 matmul {_reference_matmul_us():.2f} us")
 
 
 if __name__ == "__main__":

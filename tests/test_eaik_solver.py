@@ -259,6 +259,44 @@ class TestOtherLockChoices:
         assert solved >= 11
 
 
+class TestSixDofFastPath:
+    def test_matches_the_general_path(self, ur5e):
+        # solve_valid on a 6-DOF arm takes a lean path; the general 7-DOF-capable loop
+        # (switched on here through the private flag) must give the same answer
+        solver = ur5e.ik_solver
+        lo, hi = ur5e.get_joint_limits()
+        rng = np.random.default_rng(7)
+        pairs = zip(rng.uniform(lo, hi, (60, 6)), rng.uniform(lo, hi, (60, 6)), strict=True)
+        for q, q_init in pairs:
+            target = ur5e.forward_kinematics(q)
+            fast = solver.solve_valid(target, q_init=q_init)
+            solver._fast_6 = False
+            try:
+                slow = solver.solve_valid(target, q_init=q_init)
+            finally:
+                solver._fast_6 = True
+            assert len(fast) == len(slow)
+            np.testing.assert_allclose(np.array(fast), np.array(slow), atol=1e-9)
+
+    def test_solves_singular_poses(self, ur5e):
+        # wrist straight (q5 = 0) or elbow straight (q3 = 0): EAIK often marks every row
+        # least-squares; the exact ones are kept
+        rng = np.random.default_rng(8)
+        lo, hi = ur5e.get_joint_limits()
+        solver = ur5e.ik_solver
+        only_least_squares = 0
+        for k, joint in enumerate([4, 2] * 10):
+            q = rng.uniform(lo, hi)
+            q[joint] = 0.0
+            target = ur5e.forward_kinematics(q)
+            raw = solver._sweep.robot.calculate_IK(solver.frame.site_in_base(target))
+            only_least_squares += bool(raw.is_LS.all())
+            sols = solver.solve_valid(target, q_init=q)
+            assert sols, f"case {k}: no solution for a reachable singular pose"
+            _check_solutions(ur5e, sols[:4], target)
+        assert only_least_squares >= 1  # the case the old "drop least-squares rows" missed
+
+
 class TestAliases:
     def test_ur5e_default_lists_each_branch_once_at_its_nearest_alias(self, ur5e):
         q = np.array([0.5, -1.0, 1.2, -0.7, 0.9, 2.0])
@@ -321,6 +359,22 @@ class TestAliases:
             best_near = np.min(np.sum((near - q_ref) ** 2, axis=1))
             assert best_near == pytest.approx(best_full, abs=1e-12)
 
+    def test_nearest_in_limits_equals_wrap_then_nearest_aliases(self):
+        # wide (±2π, 0..7), exactly-2π-minus-a-bit (the UR5e elbow) and narrow joints
+        lower = np.array([-2.0 * np.pi, -3.1415, -0.5, 0.0, -np.pi])
+        upper = np.array([2.0 * np.pi, 3.1415, 2.0, 7.0, np.pi])
+        ranges = JointRanges(lower, upper)
+        rng = np.random.default_rng(4)
+        Q = rng.uniform(-np.pi, np.pi, size=(64, 5))
+        Q[0, 1] = np.pi - 1e-5  # inside the elbow's 2π period but above its limit
+        Qw, _ = ranges.wrap(Q)
+        for q_ref in rng.uniform(lower, upper, size=(30, 5)):
+            fast = ranges.nearest_in_limits(Q, q_ref)
+            slow = ranges.nearest_aliases(Qw, q_ref)
+            assert fast.shape == slow.shape
+            assert ranges.within(fast).all()
+            np.testing.assert_allclose(fast, slow, atol=1e-9)
+
     def test_order_by_distance(self):
         Q = np.array([[1.0, 0.0], [0.0, 0.0], [3.0, 0.0], [-2.0, 0.5]])
         out = order_by_distance(Q, np.zeros(2))
@@ -346,6 +400,9 @@ class TestFrames:
         arm = create_ur5e_arm(env)
         base = arm_base_body_id(arm)
         q = np.array([0.3, -1.2, 1.0, -0.5, 0.8, 0.1])
+        np.testing.assert_allclose(
+            arm.ik_solver.solve_valid(arm.forward_kinematics(q), q_init=q)[0], q, atol=1e-7
+        )
         env.model.body_pos[base] = [0.4, -0.2, 0.3]
         env.model.body_quat[base] = [np.cos(0.4), 0.0, 0.0, np.sin(0.4)]
         mujoco.mj_forward(env.model, env.data)

@@ -9,21 +9,26 @@ import numpy as np
 
 _ROTATION_TOL = 1e-6
 _INF = math.inf
+_FLOAT64 = np.dtype(np.float64)
 
 
 def validate_pose(pose, name: str = "pose") -> np.ndarray:
     """Return ``pose`` as a float 4x4 rigid transform or raise naming ``name``.
 
-    Checks shape, finiteness, the last row and a proper rotation (orthonormal, det +1, to
-    1e-6), with scalar arithmetic so it costs about 2 µs: it sits at the entry of IK and
-    planning calls that take tens of microseconds.
+    Checks shape, finiteness, the last row and a proper rotation (rows 0 and 1
+    orthonormal and row 2 their cross product, to 1e-6), with scalar arithmetic so it
+    costs about 2 µs: it sits at the entry of IK and planning calls that take tens of
+    microseconds.
     """
-    if pose is None or isinstance(pose, (str, bytes)):
-        raise TypeError(f"{name} must be a 4x4 array, got {type(pose).__name__}")
-    try:
-        T = np.asarray(pose, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be a 4x4 numeric array: {exc}") from exc
+    if type(pose) is np.ndarray and pose.dtype == _FLOAT64:
+        T = pose
+    else:
+        if pose is None or isinstance(pose, (str, bytes)):
+            raise TypeError(f"{name} must be a 4x4 array, got {type(pose).__name__}")
+        try:
+            T = np.asarray(pose, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"{name} must be a 4x4 numeric array: {exc}") from exc
     if T.shape != (4, 4):
         raise ValueError(f"{name} must be a 4x4 homogeneous transform, got shape {T.shape}")
     (a, b, c, x), (d, e, f, y), (g, h, i, z), last = T.tolist()
@@ -32,17 +37,15 @@ def validate_pose(pose, name: str = "pose") -> np.ndarray:
         raise ValueError(f"{name} contains NaN or inf")
     if last != [0.0, 0.0, 0.0, 1.0]:
         raise ValueError(f"{name} last row must be [0, 0, 0, 1], got {last}")
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    errors = (
-        det - 1.0,
-        a * a + b * b + c * c - 1.0,
-        d * d + e * e + f * f - 1.0,
-        g * g + h * h + i * i - 1.0,
-        a * d + b * e + c * f,
-        a * g + b * h + c * i,
-        d * g + e * h + f * i,
-    )
-    if max(abs(v) for v in errors) > _ROTATION_TOL:
+    tol = _ROTATION_TOL
+    if not (
+        -tol <= a * a + b * b + c * c - 1.0 <= tol
+        and -tol <= d * d + e * e + f * f - 1.0 <= tol
+        and -tol <= a * d + b * e + c * f <= tol
+        and -tol <= b * f - c * e - g <= tol
+        and -tol <= c * d - a * f - h <= tol
+        and -tol <= a * e - b * d - i <= tol
+    ):
         raise ValueError(f"{name} rotation block is not a proper rotation matrix")
     return T
 

@@ -2,9 +2,11 @@
 
 6-DOF arms whose axes decompose (UR5e: three parallel inner axes) are solved in one
 EAIK call. 7-DOF arms are made 6-DOF by locking one joint at a set of sampled values
-(the redundancy sweep). Every EAIK row is checked: least-squares rows are dropped and
-the rest are verified with a product-of-exponentials FK (:mod:`.poe`) to
-``position_tolerance`` / ``rotation_tolerance``.
+(the redundancy sweep). EAIK rows are verified with a product-of-exponentials FK
+(:mod:`.poe`) to ``position_tolerance`` / ``rotation_tolerance``, except on the 6-DOF
+``solve_valid`` fast path, which trusts the rows EAIK reports as exact (measured exact to
+2e-11, see :meth:`MuJoCoEAIKSolver._solve_valid_6`) and, when EAIK has no exact row,
+keeps the least-squares rows that FK confirms, which solves singular poses.
 
 Locking the first or last joint needs only one EAIK robot (the lock value moves the
 target instead of the geometry), so any lock value is cheap and the current value of the
@@ -26,7 +28,6 @@ from eaik.pybindings import EAIK as _eaik  # noqa: N811
 from mj_manipulator.arms.chain_extraction import extract_chain
 from mj_manipulator.arms.ik_frames import BaseFrameTarget, check_configuration, check_pose
 from mj_manipulator.arms.joint_ranges import (
-    LIMIT_SLACK,
     TWO_PI,
     JointRanges,
     drop_duplicate_rows,
@@ -101,6 +102,19 @@ def _recovers_poses(solve, chain: PoEChain, configs: np.ndarray) -> bool:
     return hits >= len(configs) - 1
 
 
+class _Gather:
+    """``.copy()`` of a fixed set of entries of a live array (non-contiguous qpos)."""
+
+    def __init__(self, array: np.ndarray, indices: np.ndarray) -> None:
+        self.array, self.indices = array, indices
+
+    def copy(self) -> np.ndarray:
+        return self.array[self.indices]
+
+    def tobytes(self) -> bytes:
+        return self.array[self.indices].tobytes()
+
+
 # ---------------------------------------------------------------------- redundancy sweeps
 class _DirectSolve:
     """6-DOF: one EAIK robot, no sweep."""
@@ -119,9 +133,9 @@ class _DirectSolve:
             raise KinematicsNotDecomposableError("EAIK failed its self-test on this 6-DOF chain")
 
     def solve(self, T_bs: np.ndarray, level: int, q_lock: float | None):
-        sol = self.robot.calculate_IK(T_bs)
-        Q = sol.Q
-        return Q[~sol.is_LS] if Q.shape[0] else Q
+        # least-squares rows are kept: at singular poses some are exact, and callers
+        # FK-check every row of this solver anyway
+        return self.robot.calculate_IK(T_bs).Q
 
 
 class _EndJointSweep:
@@ -369,6 +383,16 @@ class MuJoCoEAIKSolver:
         self.data = data
         self.joint_ids = [int(j) for j in joint_ids]
         self.joint_qpos_indices = np.asarray(joint_qpos_indices, dtype=int).reshape(-1)
+        first = int(self.joint_qpos_indices[0]) if self.joint_qpos_indices.size else 0
+        contiguous = np.array_equal(
+            self.joint_qpos_indices, np.arange(first, first + self.joint_qpos_indices.size)
+        )
+        # a live view when the arm's qpos entries are contiguous (a slice, not a gather)
+        self._qpos = (
+            data.qpos[first : first + self.joint_qpos_indices.size]
+            if contiguous
+            else _Gather(data.qpos, self.joint_qpos_indices)
+        )
         H, P, R6T = _extract_hp(
             model, data, self.joint_ids, self.joint_qpos_indices, ee_site_id, base_body_id
         )
@@ -415,11 +439,18 @@ class MuJoCoEAIKSolver:
                 H, P, R6T, k, lower, upper, self.n_lock_samples, int(max_refinements)
             )
         self._max_level = 0 if self.dof == 6 else int(max_refinements)
+        self._fast_6 = self.dof == 6 and self.ranges._all_revolute
+        # caches of the 6-DOF fast path: (reference bytes, window start, q_ref - start,
+        # both tiled per row count)
+        # and (base xmat bytes, base xpos bytes, world-frame EAIK robot or None)
+        self._window: tuple = (b"", None, None, {})
+        self._ones = np.ones(self.dof)
+        self._world: tuple = (b"", b"", None)
 
     # ------------------------------------------------------------------ helpers
     def _q_ref(self, q_init) -> np.ndarray:
         if q_init is None:
-            return self.data.qpos[self.joint_qpos_indices].copy()
+            return self._qpos.copy()
         return check_configuration(q_init, self.dof, "q_init")
 
     def _exact(self, T_bs: np.ndarray, Q: np.ndarray) -> np.ndarray:
@@ -490,11 +521,13 @@ class MuJoCoEAIKSolver:
         between the previous ones) up to ``max_refinements`` times: the answer is the
         valid set of the first level that has one.
         """
-        T_bs = self.frame.site_in_base(check_pose(pose, "pose"))
+        pose = check_pose(pose, "pose")
+        if max_solutions is not None:
+            max_solutions = self._check_max(max_solutions)
+        if self._fast_6 and not aliases:
+            return self._solve_valid_6(pose, q_init, max_solutions)
+        T_bs = self.frame.site_in_base(pose)
         q_ref = self._q_ref(q_init)
-        max_solutions = self._check_max(max_solutions)
-        if self.dof == 6 and not aliases and self.ranges._all_revolute:
-            return self._solve_valid_6(T_bs, q_ref, max_solutions)
         for level in range(self._max_level + 1):
             Qw, _ = self.ranges.wrap(self._raw(T_bs, level, q_ref))
             Qw = self._exact(T_bs, Qw)
@@ -508,31 +541,106 @@ class MuJoCoEAIKSolver:
             return order_by_distance(self.ranges.nearest_aliases(Qw, q_ref), q_ref, max_solutions)
         return []
 
-    def _solve_valid_6(
-        self, T_bs: np.ndarray, q_ref: np.ndarray, max_solutions: int | None
-    ) -> list[np.ndarray]:
-        """The 6-DOF ``solve_valid`` in as few numpy calls as possible (same answer).
+    def _rebuild_world_robot(self, xmat: bytes, xpos: bytes) -> None:
+        """Re-express the chain in the world frame, EE offset included, for the live base.
 
-        EAIK rows → FK check → each joint moved by 2π toward ``q_ref`` and back inside its
-        limits → in-limit rows, nearest first. Duplicate rows (only at exact singularities)
-        are not merged here.
+        EAIK builds a 6-DOF robot in microseconds, so the fast path rebuilds it whenever
+        the base moves and then takes world-frame EE poses as they are. A re-expressed
+        chain that EAIK no longer decomposes (rounding) falls back to the base-frame
+        robot and a pose transform per call.
         """
-        sol = self._sweep.robot.calculate_IK(T_bs)
+        R = self.frame._base_xmat.reshape(3, 3)
+        H = self.H @ R.T
+        P = self.P @ R.T
+        P[0] += self.frame._base_xpos
+        R6T = R @ self.R6T
+        tcp = self.frame.tcp_offset
+        if tcp is not None:
+            P[-1] += R6T @ tcp[:3, 3]
+            R6T = R6T @ tcp[:3, :3]
+        robot = _make_robot(H, P, R6T)
+        # one tuple, swapped in one assignment: safe for solvers shared between threads
+        self._world = (xmat, xpos, robot if robot.has_known_decomposition() else None)
+
+    def _solve_valid_6(self, pose: np.ndarray, q_init, max_solutions: int | None) -> list:
+        """The 6-DOF ``solve_valid`` in as few numpy calls as possible.
+
+        The EAIK robot is kept in the world frame (see :meth:`_rebuild_world_robot`).
+        Rows EAIK reports as exact (not least-squares) are closed-form subproblem
+        solutions and are trusted without an FK check: ``scripts/benchmark_ik.py`` checks
+        every returned row, and 0 of 105,058 such rows, singular poses included, were off
+        by more than 2e-11. Least-squares rows (branches that miss the pose) are FK-checked
+        only when there is no exact row, as at singular poses (wrist or elbow straight),
+        where some of them are exact and are kept. Then each joint moves to its in-limit
+        2π alias nearest ``q_ref``, nearest rows first. Duplicate rows (only at exact
+        singularities) are not merged.
+        """
+        frame = self.frame
+        xmat, xpos = frame._base_xmat.tobytes(), frame._base_xpos.tobytes()
+        world = self._world
+        if xmat != world[0] or xpos != world[1]:
+            self._rebuild_world_robot(xmat, xpos)
+            world = self._world
+        if world[2] is not None:
+            sol = world[2].calculate_IK(pose)
+        else:
+            sol = self._sweep.robot.calculate_IK(frame.site_in_base(pose))
         Q = sol.Q
+        if True in sol.is_LS.tolist():
+            ls = sol.is_LS
+            Q = Q[~ls]
+            if Q.shape[0] == 0:  # e.g. a singular pose: some least-squares rows are exact
+                Q = self._exact(frame.site_in_base(pose), sol.Q[ls])
         if Q.shape[0] == 0:
             return []
-        Q = Q[~sol.is_LS]
-        target = self.chain.inner_target(T_bs)
-        err = np.abs(self.chain.inner_product_batch(Q)[:, :3, :] - target[:3, :])
-        Q = Q[err.reshape(Q.shape[0], 12).max(axis=1) <= self.position_tolerance]
-        lo, hi = self.ranges.lower, self.ranges.upper
-        lo_slack, hi_slack = lo - LIMIT_SLACK, hi + LIMIT_SLACK
-        Q = Q + TWO_PI * np.rint((q_ref - Q) * (1.0 / TWO_PI))
-        Q -= TWO_PI * np.greater(Q, hi_slack)
-        Q += TWO_PI * np.less(Q, lo_slack)
-        Q = Q[(np.greater_equal(Q, lo_slack) & np.less_equal(Q, hi_slack)).all(axis=1)]
-        np.clip(Q, lo, hi, out=Q)
-        return order_by_distance(Q, q_ref, max_solutions)
+        key = (
+            self._qpos.tobytes()
+            if q_init is None
+            else check_configuration(q_init, self.dof, "q_init").tobytes()
+        )
+        window = self._window
+        if key != window[0]:
+            q_ref = np.frombuffer(key, dtype=float)
+            ranges = self.ranges
+            a = np.minimum(np.maximum(q_ref - math.pi, ranges._win_lo), ranges._win_hi)
+            window = self._window = (key, a, q_ref - a, {})
+        # JointRanges.nearest_in_limits and order_by_distance, inlined: this path is
+        # bound by numpy's per-call cost, which is ~3x lower for operands of one shape
+        # and memory order, so the window start a and q_ref - a are kept tiled per row
+        # count in EAIK's (Fortran) order
+        n = Q.shape[0]
+        tiles = window[3].get(n)
+        if tiles is None:
+            tiles = window[3][n] = (
+                np.asfortranarray(np.tile(window[1], (n, 1))),
+                np.asfortranarray(np.tile(window[2], (n, 1))),
+            )
+        r = Q - tiles[0]
+        np.mod(r, TWO_PI, out=r)  # r - (q_ref - a) is the offset from q_ref
+        out = r + tiles[0]
+        offset = tiles[1]
+        for j, lo, hi, hi_slack in self.ranges._narrow_limits:  # window may overrun the top
+            values = out[:, j].tolist()
+            if max(values) > hi_slack:
+                keep = out[:, j] <= hi_slack
+                out, r, offset = out[keep], r[keep], window[2]
+                if out.shape[0] == 0:
+                    return []
+                values = out[:, j].tolist()
+            if min(values) < lo or max(values) > hi:
+                np.clip(out[:, j], lo, hi, out=out[:, j])
+        n = out.shape[0]
+        if n == 1:
+            return [out[0]]
+        r -= offset
+        r *= r
+        dist = np.dot(r, self._ones).tolist()
+        if max_solutions == 1:
+            return [out[dist.index(min(dist))]]
+        order = sorted(range(n), key=dist.__getitem__)
+        if max_solutions is not None:
+            order = order[:max_solutions]
+        return [out[i] for i in order]
 
     def __repr__(self) -> str:
         lock = "" if self.fixed_joint_index is None else f", locked={self.fixed_joint_index}"

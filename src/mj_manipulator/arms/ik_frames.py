@@ -61,6 +61,12 @@ class BaseFrameTarget:
             inv[:3, 3] = -tcp[:3, :3].T @ tcp[:3, 3]
             self._tcp_inv = inv
         self._world_to_base = np.eye(4)
+        # views into the live data (MjData arrays are never reallocated)
+        self._base_xmat = data.xmat[self.base_body_id]
+        self._base_xpos = data.xpos[self.base_body_id]
+        self._cached_xmat = b""
+        self._cached_xpos = b""
+        self._cached_world_to_base = np.eye(4)
 
     def world_to_base(self) -> np.ndarray:
         """Inverse of the base body's live world pose (4x4; reused buffer, copy to keep)."""
@@ -73,7 +79,11 @@ class BaseFrameTarget:
 
     def site_in_base(self, pose_world: np.ndarray) -> np.ndarray:
         """EE site pose in the base frame for a world EE pose (``tcp_offset`` removed)."""
-        T = self.world_to_base() @ pose_world
+        xmat, xpos = self._base_xmat.tobytes(), self._base_xpos.tobytes()
+        if xmat != self._cached_xmat or xpos != self._cached_xpos:  # moved, or first call
+            self._cached_world_to_base = self.world_to_base().copy()
+            self._cached_xmat, self._cached_xpos = xmat, xpos
+        T = self._cached_world_to_base @ pose_world
         if self._tcp_inv is not None:
             T = T @ self._tcp_inv
         return T

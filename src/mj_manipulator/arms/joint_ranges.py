@@ -20,6 +20,8 @@ LIMIT_SLACK = 1e-10
 DUPLICATE_TOL = 1e-9
 #: Relative slack when counting how many 2π periods fit in a joint range.
 ALIAS_WIDTH_TOL = 1e-5
+#: Margin (rad) keeping a 2π window strictly inside the limits despite rounding.
+_WINDOW_MARGIN = 1e-12
 
 
 class JointRanges:
@@ -72,6 +74,17 @@ class JointRanges:
         self._aliases_always_valid = bool(
             np.all(width[self._alias_idx] >= TWO_PI * (self.alias_count[self._alias_idx] + 1))
         )
+        # nearest_in_limits: each joint maps angles into a 2π window [a, a + 2π) that lies
+        # inside its limits (joints at least 2π wide) or starts at the lower limit (the
+        # rest, which then need an upper-limit check). a = clip(q_ref - π, win_lo, win_hi).
+        wide = width >= TWO_PI + _WINDOW_MARGIN
+        self._win_lo = np.where(wide, lower, lower - LIMIT_SLACK)
+        self._win_hi = np.where(wide, upper - TWO_PI - _WINDOW_MARGIN, lower - LIMIT_SLACK)
+        self._narrow = [int(j) for j in np.flatnonzero(~wide)]
+        #: (joint, lower, upper, upper + slack) of the joints narrower than 2π, as floats
+        self._narrow_limits = [
+            (j, float(lower[j]), float(upper[j]), float(self._hi_slack[j])) for j in self._narrow
+        ]
 
     @property
     def has_aliases(self) -> bool:
@@ -138,6 +151,30 @@ class JointRanges:
         out[:, idx] = np.minimum(base + TWO_PI * steps, self.upper[idx])
         return out
 
+    def nearest_in_limits(self, Q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+        """Rows of raw angles moved, joint by joint, to the in-limit 2π alias nearest ``q_ref``.
+
+        Rows with a joint that has no in-limit alias are dropped. All joints must be
+        revolute. Equal to :meth:`wrap` then :meth:`nearest_aliases` (up to ties at exactly
+        π), in about five numpy calls: each joint maps into a 2π window inside its limits
+        centred on ``q_ref`` where the limits allow, shifted to fit where they do not -
+        the alias in that window is the nearest in-limit one.
+        """
+        a = np.minimum(np.maximum(q_ref - math.pi, self._win_lo), self._win_hi)
+        out = Q - a
+        np.mod(out, TWO_PI, out=out)
+        out += a
+        for j, lo, hi, hi_slack in self._narrow_limits:  # the window may overrun the top
+            values = out[:, j].tolist()
+            if max(values) > hi_slack:
+                out = out[out[:, j] <= hi_slack]
+                if out.shape[0] == 0:
+                    return out
+                values = out[:, j].tolist()
+            if min(values) < lo or max(values) > hi:
+                np.clip(out[:, j], lo, hi, out=out[:, j])
+        return out
+
     def within(self, Q: np.ndarray, tol: float = 0.0) -> np.ndarray:
         """Row mask of configurations inside the limits (widened by ``tol``)."""
         rows = np.asarray(Q, dtype=float)
@@ -184,10 +221,11 @@ def order_by_distance(
     if n <= 1:
         return list(Q)
     diff = Q - q_ref
-    dist = np.einsum("ij,ij->i", diff, diff)
+    diff *= diff
+    dist = diff.sum(axis=1).tolist()
     if max_solutions == 1:
-        return [Q[int(np.argmin(dist))]]
-    order = np.argsort(dist)
+        return [Q[dist.index(min(dist))]]
+    order = sorted(range(n), key=dist.__getitem__)  # stable, like a mergesort argsort
     if max_solutions is not None:
         order = order[:max_solutions]
-    return list(Q[order])
+    return [Q[i] for i in order]

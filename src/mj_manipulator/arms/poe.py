@@ -75,7 +75,7 @@ class PoEChain:
     def factors(self, Q: np.ndarray) -> np.ndarray:
         """Per-joint 4x4 factors ``Rot(h_i, q_i) Trans(P_i)``, shape (K, N, 4, 4)."""
         K = Q.shape[0]
-        cs = np.exp(1j * Q).view(np.float64).reshape(K, self.dof, 1, 2)
+        cs = np.exp(1j * np.ascontiguousarray(Q)).view(np.float64).reshape(K, self.dof, 1, 2)
         A = (cs @ self._mcs)[:, :, 0, :]
         A += self._m0
         return A.reshape(K, self.dof, 4, 4)

@@ -290,7 +290,7 @@ def run_mbm(args) -> None:
         requests = sorted(folder.glob("request*.yaml"))[: args.problems]
         ours_t, ours_len, ompl_t, ompl_len = [], [], [], []
         ours_ok = ompl_ok = invalid = cert_fail = 0
-        checks, queries, search_t = [], [], []
+        checks, queries, search_t, phases = [], [], [], []
         for k, req in enumerate(requests):
             env = mbm_env(folder / req.name.replace("request", "scene"))
             arm = create_franka_arm(env, with_ik="none")
@@ -317,6 +317,9 @@ def run_mbm(args) -> None:
             queries.append(r.stats.get("clearance_queries", 0.0))
             if r.success:
                 search_t.append(r.stats["search_time"])
+                phases.append(
+                    [r.stats[k] for k in ("search_time", "smoothing_time", "validation_time")]
+                )
             if use_ompl:
                 ok, dt, length, _ = ompl_rrt_connect(
                     ctx.space,
@@ -344,6 +347,12 @@ def run_mbm(args) -> None:
                 f"samples median {np.median(queries):.0f}, certification failures {cert_fail}, "
                 f"search phase only (solved) median "
                 f"{np.median(search_t) * 1e3 if search_t else float('nan'):.1f} ms"
+            )
+        if phases:
+            ph = 1e3 * np.median(np.array(phases), axis=0)
+            print(
+                f"   ours (solved) medians: search {ph[0]:.1f} ms, smoothing {ph[1]:.1f} ms, "
+                f"certifying the final path {ph[2]:.1f} ms"
             )
         if use_ompl:
             print("   " + _summary("OMPL RRT-Connect", ompl_t, ompl_ok, n_valid, ompl_len))

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -34,6 +35,9 @@ import numpy as np
 from mj_manipulator.planning.joint_space import JointSpace
 
 _PLANE = int(mujoco.mjtGeom.mjGEOM_PLANE)
+#: Twist arm given to moving geoms a partial sample did not fill: any motion then gets
+#: an enormous first-order bound, so the lever-arm bound decides (sound, looser).
+_UNFILLED_TWIST = 1e30
 _BOUNDED = [
     int(mujoco.mjtGeom.mjGEOM_SPHERE),
     int(mujoco.mjtGeom.mjGEOM_CAPSULE),
@@ -52,33 +56,32 @@ def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 class _Sample:
-    """One configuration: per-pair bounds and distances, per-geom axis data, filled lazily."""
+    """One configuration: per-pair bounds and distances, per-geom axis data (all filled)."""
 
-    __slots__ = (
-        "anchors",
-        "axes",
-        "axis_dist",
-        "complete",
-        "exact",
-        "filled",
-        "lower",
-        "q",
-        "twist_arm",
-        "upper",
-    )
+    __slots__ = ("anchors", "axes", "axis_dist", "exact", "lower", "q", "twist_arm", "upper")
 
-    def __init__(self, q: np.ndarray, n_pairs: int, n_moving: int, anchors, axes) -> None:
+    def __init__(self, q, lower, upper, anchors, axes, axis_dist, twist_arm) -> None:
         self.q = q
-        self.lower = np.full(n_pairs, np.nan)
-        self.upper = np.full(n_pairs, np.inf)
-        self.exact = np.full(n_pairs, np.nan)
+        self.lower = lower  # (pairs,) lower bounds on the signed distance
+        self.upper = upper  # (pairs,) upper bounds
+        self.exact = np.full(lower.shape[0], np.nan)  # exact distances, filled on demand
         self.anchors = anchors  # (n, 3) joint anchors
         self.axes = axes  # (n, 3) joint axes
-        n = axes.shape[0]
-        self.filled = np.zeros(n_moving, dtype=bool)
-        self.axis_dist = np.zeros((n_moving, n))  # farthest box corner from each axis
-        self.twist_arm = np.zeros((n_moving, n, 3))  # u_k x (c_m - a_k)
-        self.complete = False  # geometry and bounds of every geom and pair filled
+        self.axis_dist = axis_dist  # (moving, n) farthest box corner from each axis
+        self.twist_arm = twist_arm  # (moving, n, 3) u_k x (c_m - a_k)
+
+
+class _Selection(NamedTuple):
+    """Which pair bounds and moving-geom data a batch of samples fills (index arrays)."""
+
+    box_rows: np.ndarray  # pairs bounded by spheres and world boxes
+    box_ia: np.ndarray  # their geoms, as indices into the pair geoms
+    box_ib: np.ndarray
+    box_rsum: np.ndarray  # sums of their bounding-sphere radii
+    planes: list  # (rows, plane geom, other geom, other radius) per plane side
+    moving: np.ndarray  # moving geoms (indices into the moving-geom list)
+    moving_in_pairs: np.ndarray  # the same geoms as indices into the pair geoms
+    all_moving: bool
 
 
 class PairwiseCertifier:
@@ -140,11 +143,11 @@ class PairwiseCertifier:
         k = np.arange(n)
         self._mask = ((k[None, :] > lo[:, None]) & (k[None, :] <= hi[:, None])).astype(float)
         self._moving, self._pair_moving = np.unique(g_down, return_inverse=True)
-        self._all_moving = np.arange(self._moving.size)
-        self._all_pairs = np.arange(g1.size)
         self._pair_geoms, inverse = np.unique(np.concatenate([g1, g2]), return_inverse=True)
         self._pair_ia, self._pair_ib = inverse[: g1.size], inverse[g1.size :]
         self._R = geom_levers[self._moving]
+        # moving geoms as indices into the pair geoms (every moving geom is in some pair)
+        self._moving_in_pairs = np.searchsorted(self._pair_geoms, self._moving)
         aabb = model.geom_aabb[self._moving]
         signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
         self._local_corners = aabb[:, None, :3] + signs[None, :, :] * aabb[:, None, 3:]
@@ -157,16 +160,46 @@ class PairwiseCertifier:
         self._kind[bounded1 & bounded2] = 0
         self._kind[(types[g1] == _PLANE) & bounded2] = 1
         self._kind[(types[g2] == _PLANE) & bounded1] = 2
-        self._aabb = model.geom_aabb
+        U = self._pair_geoms
+        self._aabb_centre = np.ascontiguousarray(model.geom_aabb[U, :3])
+        self._aabb_half = np.ascontiguousarray(model.geom_aabb[U, 3:])
+        self._every_pair = self._selection(np.arange(g1.size))
         self._hinge = model.jnt_type[joint_ids] == int(mujoco.mjtJoint.mjJNT_HINGE)
         self._all_hinges = bool(self._hinge.all())
         self.first_order = True  # use the first-order (twist) motion bound too
+        self.max_pieces = 4  # most pieces one failing segment is split into
         self.queries = 0  # configurations posed
         self.exact_queries = 0  # mj_geomDistance calls
         self._posed_key: bytes | None = None
         self._data: mujoco.MjData | None = None
         self._cache: dict[bytes, _Sample] = {}
         self._certified: set[bytes] = set()
+
+    def _selection(self, rows: np.ndarray) -> _Selection:
+        """Index arrays for filling the bounds of ``rows`` (and of their moving geoms)."""
+        kind = self._kind[rows]
+        box = rows[kind == 0]
+        planes = []
+        for code, plane, other in (
+            (1, self._pair_ia, self._pair_ib),
+            (2, self._pair_ib, self._pair_ia),
+        ):
+            sel = rows[kind == code]
+            if sel.size:
+                planes.append(
+                    (sel, plane[sel], other[sel], self._rbound[self._pair_geoms[other[sel]]])
+                )
+        moving = np.unique(self._pair_moving[rows])
+        return _Selection(
+            box,
+            self._pair_ia[box],
+            self._pair_ib[box],
+            self._rbound[self.g1[box]] + self._rbound[self.g2[box]],
+            planes,
+            moving,
+            self._moving_in_pairs[moving],
+            moving.size == self._moving.size,
+        )
 
     @property
     def num_pairs(self) -> int:
@@ -191,95 +224,117 @@ class PairwiseCertifier:
 
     def sample(self, q: np.ndarray) -> _Sample:
         """The (cached) sample at ``q``."""
-        q = np.ascontiguousarray(q, dtype=float)
-        key = q.tobytes()
-        s = self._cache.get(key)
-        if s is None:
+        return self.samples([q])[0]
+
+    def samples(self, qs: Sequence[np.ndarray]) -> list[_Sample]:
+        """The (cached) samples at ``qs``; the new ones are filled in one vectorized pass.
+
+        Everything but exact distances is computed while the data is posed at each
+        configuration, so later queries on a sample need no re-posing. Filling K samples
+        at once costs about as many numpy calls as filling one (the certificate is bound
+        by numpy's per-call overhead, not by arithmetic).
+        """
+        qs = [np.ascontiguousarray(q, dtype=float) for q in qs]
+        keys = [q.tobytes() for q in qs]
+        out: list[_Sample | None] = [self._cache.get(k) for k in keys]
+        new = [i for i, smp in enumerate(out) if smp is None]
+        if new:
             if len(self._cache) > 4096:
                 self._cache.clear()
-            d = self._posed(q)
-            s = _Sample(
-                q.copy(),
-                self.g1.size,
-                self._moving.size,
-                d.xanchor[self.joint_ids].copy(),
-                d.xaxis[self.joint_ids].copy(),
-            )
-            # Everything cheap is computed now, while the data is posed at q: later queries
-            # on this sample then need no re-posing (only exact distances do).
-            self._fill_geoms(s, self._all_moving)
-            self._fill_lower(s, self._all_pairs)
-            s.complete = True
-            self._cache[key] = s
-        return s
+            for i, smp in zip(new, self._create([qs[i] for i in new]), strict=True):
+                self._cache[keys[i]] = out[i] = smp
+        return out  # type: ignore[return-value]
 
-    def _fill_geoms(self, s: _Sample, moving: np.ndarray) -> None:
-        """Axis distances and twist arms of the moving geoms ``moving`` (indices) at ``s``."""
-        if s.complete:
-            return
-        todo = moving[~s.filled[moving]]
-        if todo.size == 0:
-            return
-        d = self._posed(s.q)
-        geoms = self._moving[todo]
-        rot = d.geom_xmat[geoms].reshape(-1, 3, 3)
-        centre = d.geom_xpos[geoms]
-        corners = centre[:, :, None] + rot @ self._local_corners_t[todo]  # (m, 3, 8)
-        c = corners.transpose(0, 2, 1).reshape(-1, 3)  # (m*8, 3) box corners, world
-        a, u = s.anchors, s.axes  # (n, 3) joint anchors and unit axes
-        # Distance of every corner from every joint axis, with small matrix products instead
-        # of (m, 8, n, 3) broadcasts: |c - a|^2 - ((c - a) . u)^2.
-        along = c @ u.T - np.einsum("nk,nk->n", a, u)
-        dist2 = np.einsum("ik,ik->i", c, c)[:, None] - 2.0 * (c @ a.T) + np.einsum("nk,nk->n", a, a)
-        perp = np.sqrt(np.maximum(dist2 - along * along, 0.0)).reshape(geoms.size, 8, -1)
-        s.axis_dist[todo] = perp.max(axis=1)
-        s.twist_arm[todo] = _cross(u[None, :, :], centre[:, None, :] - a[None, :, :])
-        s.filled[todo] = True
+    def _create(self, qs: list[np.ndarray], rows: np.ndarray | None = None) -> list[_Sample]:
+        """Pose each configuration, gather geom and joint frames, fill the bounds at once.
 
-    def _fill_lower(self, s: _Sample, rows: np.ndarray) -> None:
-        """Lower bounds (bounding spheres, world boxes, planes) for ``rows`` of sample ``s``.
-
-        Also upper bounds: the geoms' centres lie inside them (primitives; mesh geoms are
-        centred on their convex hull's centre of mass), so the signed distance is at most
-        the centre distance (or, for a plane, the centre's height above it).
+        With ``rows``, only those pairs (and their moving geoms) are filled; the other
+        pairs get the vacuous bounds (-inf, +inf) and their geoms the plain lever arms
+        (axis distance +inf, twist arms 1e30), so a use beyond ``rows`` stays sound: it
+        only falls back to exact distances and the looser motion bound.
         """
-        if s.complete:
-            return
-        rows = rows[np.isnan(s.lower[rows])]
-        if rows.size == 0:
-            return
-        d = self._posed(s.q)
-        g1, g2, rb, kind = self.g1[rows], self.g2[rows], self._rbound, self._kind[rows]
-        out = np.full(rows.size, -np.inf)
-        up = np.full(rows.size, np.inf)
-        box = kind == 0
-        if box.any():
-            a, b = g1[box], g2[box]
-            pa, pb = d.geom_xpos[a], d.geom_xpos[b]
-            # World-aligned boxes once per geom (far fewer geoms than pairs), then per pair.
-            U = self._pair_geoms
-            R = d.geom_xmat[U].reshape(-1, 3, 3)
-            C = d.geom_xpos[U] + (R @ self._aabb[U, :3, None])[:, :, 0]
-            Hh = (np.abs(R) @ self._aabb[U, 3:, None])[:, :, 0]
-            ia, ib = self._pair_ia[rows][box], self._pair_ib[rows][box]
-            ca, cb, ha, hb = C[ia], C[ib], Hh[ia], Hh[ib]
-            gap = np.abs(ca - cb) - ha - hb
-            worst = gap.max(axis=1)
-            boxed = np.where(worst > 0, np.linalg.norm(np.maximum(gap, 0.0), axis=1), worst)
-            centre = np.linalg.norm(pa - pb, axis=1)
-            out[box] = np.maximum(boxed, centre - rb[a] - rb[b])
-            up[box] = centre
-        for code, plane, other in ((1, g1, g2), (2, g2, g1)):
-            sel = kind == code
-            if sel.any():
-                normal = d.geom_xmat[plane[sel]].reshape(-1, 3, 3)[:, :, 2]
-                offset = np.einsum(
-                    "ij,ij->i", d.geom_xpos[other[sel]] - d.geom_xpos[plane[sel]], normal
-                )
-                out[sel] = offset - rb[other[sel]]
-                up[sel] = offset
-        s.lower[rows] = out
-        s.upper[rows] = up
+        K, U = len(qs), self._pair_geoms
+        n = self.joint_ids.size
+        sel = self._every_pair if rows is None else self._selection(rows)
+        xpos = np.empty((K, U.size, 3))
+        xmat = np.empty((K, U.size, 9))
+        anchors = np.empty((K, n, 3))
+        axes = np.empty((K, n, 3))
+        for i, q in enumerate(qs):
+            d = self._posed(q)
+            xpos[i] = d.geom_xpos[U]
+            xmat[i] = d.geom_xmat[U]
+            anchors[i] = d.xanchor[self.joint_ids]
+            axes[i] = d.xaxis[self.joint_ids]
+        rot = xmat.reshape(K, U.size, 3, 3)
+        axis_dist, twist_arm = self._geom_axis_data(xpos, rot, anchors, axes, sel)
+        lower, upper = self._pair_bounds(xpos, rot, sel)
+        return [
+            _Sample(
+                qs[i].copy(), lower[i], upper[i], anchors[i], axes[i], axis_dist[i], twist_arm[i]
+            )
+            for i in range(K)
+        ]
+
+    def _geom_axis_data(self, xpos, rot, anchors, axes, sel) -> tuple[np.ndarray, np.ndarray]:
+        """Per sample, moving geom and joint: farthest box corner from the axis, twist arm."""
+        K = xpos.shape[0]
+        mi = sel.moving_in_pairs
+        m = mi.size
+        centre = xpos[:, mi]  # (K, m, 3)
+        local = self._local_corners_t if sel.all_moving else self._local_corners_t[sel.moving]
+        corners = centre[..., None] + rot[:, mi] @ local  # (K, m, 3, 8)
+        c = corners.transpose(0, 1, 3, 2).reshape(K, m * 8, 3)  # box corners, world
+        a, u = anchors, axes  # (K, n, 3) joint anchors and unit axes
+        # Distance of every corner from every joint axis, with small matrix products instead
+        # of (K, m, 8, n, 3) broadcasts: |c - a|^2 - ((c - a) . u)^2.
+        along = c @ u.transpose(0, 2, 1) - (a * u).sum(axis=2)[:, None, :]
+        dist2 = (
+            (c * c).sum(axis=2)[:, :, None]
+            - 2.0 * (c @ a.transpose(0, 2, 1))
+            + (a * a).sum(axis=2)[:, None, :]
+        )
+        perp = np.sqrt(np.maximum(dist2 - along * along, 0.0)).reshape(K, m, 8, -1)
+        twist = _cross(u[:, None, :, :], centre[:, :, None, :] - a[:, None, :, :])
+        if sel.all_moving:
+            return perp.max(axis=2), twist
+        n, total = anchors.shape[1], self._moving.size
+        axis_dist = np.full((K, total, n), np.inf)
+        twist_arm = np.full((K, total, n, 3), _UNFILLED_TWIST)
+        axis_dist[:, sel.moving] = perp.max(axis=2)
+        twist_arm[:, sel.moving] = twist
+        return axis_dist, twist_arm
+
+    def _pair_bounds(self, xpos, rot, sel) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds on the selected pairs' signed distances (K, pairs).
+
+        Lower: bounding spheres and world-aligned boxes (planes: the other geom's sphere).
+        Upper: the geoms' centres lie inside them (primitives; mesh geoms are centred on
+        their convex hull's centre of mass), so the signed distance is at most the centre
+        distance (or, for a plane, the centre's height above it).
+        """
+        K = xpos.shape[0]
+        lower = np.full((K, self.g1.size), -np.inf)
+        upper = np.full((K, self.g1.size), np.inf)
+        if sel.box_rows.size:
+            # world-aligned boxes once per geom (far fewer geoms than pairs), then per pair
+            C = xpos + (rot @ self._aabb_centre[:, :, None])[..., 0]
+            H = (np.abs(rot) @ self._aabb_half[:, :, None])[..., 0]
+            ia, ib = sel.box_ia, sel.box_ib
+            gap = np.abs(C[:, ia] - C[:, ib]) - H[:, ia] - H[:, ib]
+            worst = gap.max(axis=2)
+            np.maximum(gap, 0.0, out=gap)
+            boxed = np.where(worst > 0, np.sqrt((gap * gap).sum(axis=2)), worst)
+            diff = xpos[:, ia] - xpos[:, ib]
+            centre = np.sqrt((diff * diff).sum(axis=2))
+            lower[:, sel.box_rows] = np.maximum(boxed, centre - sel.box_rsum)
+            upper[:, sel.box_rows] = centre
+        for rows, plane, other, r_other in sel.planes:
+            normal = rot[:, plane][..., 2]  # z axes (K, rows, 3)
+            offset = ((xpos[:, other] - xpos[:, plane]) * normal).sum(axis=2)
+            lower[:, rows] = offset - r_other
+            upper[:, rows] = offset
+        return lower, upper
 
     def _fill_exact(self, s: _Sample, rows: np.ndarray, caps: np.ndarray) -> None:
         """Exact signed distances (capped) for ``rows`` of sample ``s``."""
@@ -308,8 +363,6 @@ class PairwiseCertifier:
         over the joints between the two geoms.
         """
         pm = self._pair_moving[rows]
-        self._fill_geoms(a, pm)
-        self._fill_geoms(b, pm)
         R = self._R[pm]
         mask = self._mask[rows]
         adq = np.abs(dq)
@@ -359,7 +412,7 @@ class PairwiseCertifier:
         if memo in self._certified:
             return True, ""
         start_queries = self.queries
-        a, b = self.sample(q_a), self.sample(q_b)
+        a, b = self.samples([q_a, q_b])
         all_rows = np.arange(self.g1.size)
         stack = [(a, b, all_rows)]
         while stack:
@@ -368,8 +421,6 @@ class PairwiseCertifier:
             D = self._motion(a, b, rows, dq)
             al = self.allowance[rows]
             need = D - 2.0 * (al + tol)
-            self._fill_lower(a, rows)
-            self._fill_lower(b, rows)
             va, vb = self._value(a, rows), self._value(b, rows)
             bad = va + vb < need
             # exact distances only where they could settle the pair: lower < need <= upper
@@ -399,13 +450,15 @@ class PairwiseCertifier:
             # samples spread over the stretch the end distances leave uncovered, as many as
             # the worst pair's shortfall suggests (2 to 4 pieces)
             cover = va[w] + vb[w] + 2.0 * (al[w] + tol)
-            pieces = 4 if cover <= 0 else int(np.clip(np.ceil(Dw / cover), 2, 4))
+            cap = self.max_pieces
+            pieces = cap if cover <= 0 else int(np.clip(np.ceil(Dw / cover), 2, cap))
             lo = np.clip((va[w] + al[w] + tol) / Dw, 0.0, 1.0)
             hi = np.clip(1.0 - (vb[w] + al[w] + tol) / Dw, lo, 1.0)
             ts = np.clip(lo + (hi - lo) * np.arange(1, pieces) / pieces, 0.02, 0.98)
             step = space.difference(a.q, b.q)
             sub = rows[idx]
-            chain = [a] + [self.sample(a.q + t * step) for t in ts] + [b]
+            # samples inside a segment serve only its failing pairs: fill just those
+            chain = [a, *self._create([a.q + t * step for t in ts], sub), b]
             for left, right in zip(chain[-2::-1], chain[:0:-1], strict=True):
                 stack.append((left, right, sub))
         if len(self._certified) > 65536:

@@ -278,6 +278,42 @@ class TestCertification:
         assert certified >= 3 and colliding >= 3  # both outcomes were exercised
 
 
+    def test_motion_bound_limits_how_fast_every_pair_distance_changes(
+        self, checker, franka, space, panda_env
+    ):
+        """|d_p(t1) - d_p(t2)| <= D_p |t1 - t2| for exact pair distances on dense samples.
+
+        Segments mix joint directions (the first-order bound must use signed joint
+        motions: the twists of two joints can add or cancel).
+        """
+        model, data = panda_env.model, panda_env.data
+        R, owner = geom_lever_arms(model, data, franka.joint_ids)
+        g1, g2, allowance = checker.distance_pairs()
+        cert = PairwiseCertifier(
+            model, checker.forward, g1, g2, allowance, R, owner, space, franka.joint_ids
+        )
+        rng = np.random.default_rng(9)
+        ts = np.linspace(0.0, 1.0, 41)
+        worst = 0.0
+        for _ in range(6):
+            qa = PANDA_READY + rng.uniform(-0.6, 0.6, 7)
+            qb = qa + rng.choice([-1.0, 1.0], 7) * rng.uniform(0.1, 0.4, 7)
+            a, b = cert.samples([qa, qb])
+            rows = np.arange(g1.size)
+            D = cert._motion(a, b, rows, space.difference(qa, qb))
+            dist = np.empty((ts.size, g1.size))
+            for i, t in enumerate(ts):
+                posed = checker.forward(qa + t * (qb - qa))
+                for p in range(g1.size):
+                    dist[i, p] = mujoco.mj_geomDistance(
+                        model, posed, int(g1[p]), int(g2[p]), 10.0, None
+                    )
+            rate = np.abs(np.diff(dist, axis=0)).max(axis=0) / (ts[1] - ts[0])
+            assert np.all(rate <= D + 1e-9), (rate - D).max()
+            worst = max(worst, float((rate / np.maximum(D, 1e-12)).max()))
+        assert worst > 0.2  # the bound is not vacuous: some pair comes close to it
+
+
 # ---------------------------------------------------------------------------- planner
 class TestPlannerOutcomes:
     def test_same_seed_same_path(self, planner, checker, space):

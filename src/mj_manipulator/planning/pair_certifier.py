@@ -417,7 +417,7 @@ class PairwiseCertifier:
         stack = [(a, b, all_rows)]
         while stack:
             a, b, rows = stack.pop()
-            dq = np.abs(space.difference(a.q, b.q))
+            dq = space.difference(a.q, b.q)  # signed: the first-order bound needs directions
             D = self._motion(a, b, rows, dq)
             al = self.allowance[rows]
             need = D - 2.0 * (al + tol)

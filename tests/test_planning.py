@@ -277,7 +277,6 @@ class TestCertification:
                 break
         assert certified >= 3 and colliding >= 3  # both outcomes were exercised
 
-
     def test_motion_bound_limits_how_fast_every_pair_distance_changes(
         self, checker, franka, space, panda_env
     ):

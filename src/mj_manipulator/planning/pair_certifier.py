@@ -25,6 +25,7 @@ link7 are 2 cm apart) then only need fine samples where the joints between them 
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
@@ -146,6 +147,9 @@ class PairwiseCertifier:
         self._pair_geoms, inverse = np.unique(np.concatenate([g1, g2]), return_inverse=True)
         self._pair_ia, self._pair_ib = inverse[: g1.size], inverse[g1.size :]
         self._R = geom_levers[self._moving]
+        # x @ _suffix: suffix sums Σ_{j>=k} x_j; x @ _strict_prefix: Σ_{j<k} x_j
+        self._suffix = np.tril(np.ones((n, n)))
+        self._strict_prefix = np.triu(np.ones((n, n)), 1)
         # moving geoms as indices into the pair geoms (every moving geom is in some pair)
         self._moving_in_pairs = np.searchsorted(self._pair_geoms, self._moving)
         aabb = model.geom_aabb[self._moving]
@@ -365,30 +369,38 @@ class PairwiseCertifier:
         pm = self._pair_moving[rows]
         R = self._R[pm]
         mask = self._mask[rows]
-        adq = np.abs(dq)
-        w = mask * adq  # |Δq_k| over the joints that move the pair
+        signed = mask * dq  # Δq_k over the joints that move the pair
+        w = np.abs(signed)
         Rw = R * w
-        S = np.cumsum(Rw[:, ::-1], axis=1)[:, ::-1]  # Σ_{j>=k} r_j |Δq_j|
-        near = np.minimum(a.axis_dist[pm], b.axis_dist[pm]) + (S - Rw)
+        S = Rw @ self._suffix  # Σ_{j>=k} r_j |Δq_j|
+        near = np.minimum(a.axis_dist[pm], b.axis_dist[pm])
+        near += S
+        near -= Rw
         tight = (
-            np.minimum(R, near)
+            np.minimum(R, near, out=near)
             if self._all_hinges
             else np.where(self._hinge, np.minimum(R, near), R)
         )
-        l1 = (tight * w).sum(axis=1)
+        tight *= w
+        l1 = tight.sum(axis=1)
         if not (self.first_order and self._all_hinges):
             return l1
-        W = np.cumsum(w, axis=1) - w  # Σ_{j<k} |Δq_j|
-        A = (w * (2.0 * W * R + S)).sum(axis=1)
-        signed = mask * dq
+        W = w @ self._strict_prefix  # Σ_{j<k} |Δq_j|
+        W *= 2.0 * R
+        W += S
+        W *= w
+        half_A = 0.5 * W.sum(axis=1)
         radius = self._corner_radius[pm]
-        best = None
-        for s in (a, b):
-            omega = signed @ s.axes
-            v = np.einsum("pk,pkc->pc", signed, s.twist_arm[pm])
-            speed = np.sqrt((v * v).sum(axis=1)) + np.sqrt((omega * omega).sum(axis=1)) * radius
-            best = speed if best is None else np.minimum(best, speed)
-        return np.minimum(l1, best + 0.5 * A)
+        # both ends at once: twist arms (2, p, n, 3), joint axes (2, n, 3)
+        v = np.einsum("pk,epkc->epc", signed, np.stack((a.twist_arm[pm], b.twist_arm[pm])))
+        omega = signed @ np.stack((a.axes, b.axes))  # (2, p, 3)
+        v *= v
+        omega *= omega
+        speed = np.sqrt(v.sum(axis=2))
+        speed += np.sqrt(omega.sum(axis=2)) * radius
+        best = speed.min(axis=0)
+        best += half_A
+        return np.minimum(l1, best, out=best)
 
     # ----------------------------------------------------------------- certificate
     def certify_segment(
@@ -440,7 +452,8 @@ class PairwiseCertifier:
                 continue
             idx = np.flatnonzero(bad)
             w = int(idx[np.argmax(need[idx] - va[idx] - vb[idx])])
-            Dw = D[w]
+            Dw, da, db = float(D[w]), float(va[w]), float(vb[w])
+            slack = float(al[w]) + tol
             if self.min_displacement > Dw:
                 return False, f"could not separate pair {self._pair_name(int(rows[w]), None)}"
             if self.queries - start_queries > budget:
@@ -448,17 +461,16 @@ class PairwiseCertifier:
             if deadline is not None and time.perf_counter() > deadline:
                 return False, "timeout"
             # samples spread over the stretch the end distances leave uncovered, as many as
-            # the worst pair's shortfall suggests (2 to 4 pieces)
-            cover = va[w] + vb[w] + 2.0 * (al[w] + tol)
+            # the worst pair's shortfall suggests (2 to max_pieces pieces)
+            cover = da + db + 2.0 * slack
             cap = self.max_pieces
-            pieces = cap if cover <= 0 else int(np.clip(np.ceil(Dw / cover), 2, cap))
-            lo = np.clip((va[w] + al[w] + tol) / Dw, 0.0, 1.0)
-            hi = np.clip(1.0 - (vb[w] + al[w] + tol) / Dw, lo, 1.0)
-            ts = np.clip(lo + (hi - lo) * np.arange(1, pieces) / pieces, 0.02, 0.98)
-            step = space.difference(a.q, b.q)
+            pieces = cap if cover <= 0 else min(max(math.ceil(Dw / cover), 2), cap)
+            lo = min(max((da + slack) / Dw, 0.0), 1.0)
+            hi = min(max(1.0 - (db + slack) / Dw, lo), 1.0)
+            ts = [min(max(lo + (hi - lo) * i / pieces, 0.02), 0.98) for i in range(1, pieces)]
             sub = rows[idx]
             # samples inside a segment serve only its failing pairs: fill just those
-            chain = [a, *self._create([a.q + t * step for t in ts], sub), b]
+            chain = [a, *self._create([a.q + t * dq for t in ts], sub), b]
             for left, right in zip(chain[-2::-1], chain[:0:-1], strict=True):
                 stack.append((left, right, sub))
         if len(self._certified) > 65536:

@@ -438,6 +438,41 @@ class TestTSRPlanning:
             assert constraint.distance(franka.forward_kinematics(0.5 * (a + b)))[0] < 1e-2
 
 
+class TestTreeBalance:
+    @pytest.mark.parametrize("balance", [False, True])
+    def test_a_tree_twice_the_size_of_the_other_waits(self, balance):
+        """The goal sits in a cell no extension can leave: balanced, the start tree waits."""
+        from mj_manipulator.planning.endpoints import EndpointSet
+        from mj_manipulator.planning.lever_arms import EdgeResolution
+        from mj_manipulator.planning.motion_validator import MotionValidator
+        from mj_manipulator.planning.search import BiTreeSearch, SearchStopError
+        from mj_manipulator.planning.tree import Tree
+
+        space = JointSpace([-1.0, -1.0], [1.0, 1.0])
+        start, goal = np.array([-0.8, 0.0]), np.array([0.8, 0.0])
+
+        def is_valid(q):  # a moat of width 0.2 around the goal
+            r = np.linalg.norm(q - goal)
+            return r < 1e-9 or r > 0.3
+
+        validator = MotionValidator(space, EdgeResolution(np.array([0.5, 0.5]), space), is_valid)
+        settings = CBiRRTConfig(max_iterations=200, balance_trees=balance).search_settings()
+        search = BiTreeSearch(
+            space, validator, settings, np.random.default_rng(0), deadline=float("inf")
+        )
+        trees = (Tree(space), Tree(space))
+        trees[0].add_root(start, 0)
+        trees[1].add_root(goal, 0)
+        sides = tuple(EndpointSet(validator, configurations=q[None, :]) for q in (start, goal))
+        with pytest.raises(SearchStopError):
+            search.run(trees, sides, direct=False)
+        assert len(trees[1]) == 1  # the goal never grew
+        if balance:
+            assert len(trees[0]) <= 3  # at most twice the goal tree, plus one step
+        else:
+            assert len(trees[0]) > 50  # strict alternation keeps growing the start tree
+
+
 class TestContinuousJoints:
     def test_plan_wraps_through_pi(self):
         """A free-spinning joint goes 3.0 → -3.0 the short way (0.28 rad), path unwrapped."""

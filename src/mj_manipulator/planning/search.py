@@ -43,6 +43,7 @@ class SearchSettings:
     check_displacement: float
     constrained_step_size: float
     direct_connect_goals: int
+    balance_trees: bool = True
 
 
 class BiTreeSearch:
@@ -235,3 +236,5 @@ class BiTreeSearch:
                 if reached:
                     return (i_new, j) if a == 0 else (j, i_new)
             a = 1 - a
+            if s.balance_trees and len(trees[a]) > 2 * len(trees[1 - a]):
+                a = 1 - a  # grow the smaller tree: it is the one stuck in a narrow region

@@ -160,6 +160,8 @@ class JointRanges:
         centred on ``q_ref`` where the limits allow, shifted to fit where they do not -
         the alias in that window is the nearest in-limit one.
         """
+        if Q.shape[0] == 0:
+            return Q
         a = np.minimum(np.maximum(q_ref - math.pi, self._win_lo), self._win_hi)
         out = Q - a
         np.mod(out, TWO_PI, out=out)

@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from mj_manipulator.free_joints import free_joint_of
 from mj_manipulator.grasp_manager import GraspManager
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -58,7 +59,6 @@ _MAX_TABLE_GEOMS = 1024
 #: Slack (m) subtracted from bounding-volume distance bounds to absorb rounding.
 _BOUND_SLACK = 1e-6
 _GROUP_NAMES = ("environment", "arm", "gripper", "held")
-_FREE = int(mujoco.mjtJoint.mjJNT_FREE)
 _PLANE = int(mujoco.mjtGeom.mjGEOM_PLANE)
 _BOUNDED_TYPES = {
     int(mujoco.mjtGeom.mjGEOM_SPHERE),
@@ -391,8 +391,8 @@ class CollisionChecker:
         for obj in names:
             att = attachments.get(obj)
             body_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, obj)
-            jid = int(model.body_jntadr[body_id])
-            if jid < 0 or int(model.jnt_type[jid]) != _FREE:
+            jid = free_joint_of(model, body_id)
+            if jid is None:
                 raise ValueError(f"held object {obj!r} has no free joint")
             if att is not None:
                 carrier, T = att.body_id, att.T_body_object

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-logger = logging.getLogger(__name__)
+from mj_manipulator.free_joints import free_joint_bodies, write_free_joint_pose
 
-_FREE = int(mujoco.mjtJoint.mjJNT_FREE)
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -46,36 +46,12 @@ class Attachment:
         return T @ self.T_body_object
 
 
-def free_joint_bodies(model: mujoco.MjModel) -> dict[str, int]:
-    """Names of bodies whose first joint is a free joint, mapped to that joint's id."""
-    out: dict[str, int] = {}
-    for jid in range(model.njnt):
-        if int(model.jnt_type[jid]) != _FREE:
-            continue
-        bid = int(model.jnt_bodyid[jid])
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, bid)
-        if name and name not in out:
-            out[name] = jid
-    return out
-
-
 def body_pose(data: mujoco.MjData, body_id: int) -> np.ndarray:
     """World pose (4x4) of a body from ``data.xpos`` / ``data.xmat`` (needs current kinematics)."""
     T = np.eye(4)
     T[:3, :3] = data.xmat[body_id].reshape(3, 3)
     T[:3, 3] = data.xpos[body_id]
     return T
-
-
-def write_free_joint_pose(
-    data: mujoco.MjData, qpos_adr: int, dof_adr: int, pose_world: np.ndarray
-) -> None:
-    """Write a world pose into a free joint's qpos (position, w-x-y-z quaternion); zero its qvel."""
-    data.qpos[qpos_adr : qpos_adr + 3] = pose_world[:3, 3]
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(pose_world[:3, :3]).reshape(9))
-    data.qpos[qpos_adr + 3 : qpos_adr + 7] = quat
-    data.qvel[dof_adr : dof_adr + 6] = 0.0
 
 
 class GraspManager:
@@ -243,7 +219,7 @@ class GraspManager:
         mujoco.mj_kinematics(self.model, target)
         for att in self._attachments.values():
             pose_world = body_pose(target, att.body_id) @ att.T_body_object
-            write_free_joint_pose(target, att.qpos_adr, att.dof_adr, pose_world)
+            write_free_joint_pose(target, att.qpos_adr, pose_world, att.dof_adr)
         mujoco.mj_kinematics(self.model, target)
 
     # ------------------------------------------------------------------ copies

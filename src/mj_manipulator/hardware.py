@@ -24,6 +24,7 @@ import numpy as np
 
 from mj_manipulator.arm_controller import SimArmController
 from mj_manipulator.executor import PhysicsExecutor
+from mj_manipulator.free_joints import free_joint_bodies, write_free_joint_pose
 from mj_manipulator.sim_context import ExecutionResult, ExecutionStatus, SimContext, TaskGenerator
 from mj_manipulator.transforms import pose_from_pos_quat
 
@@ -177,12 +178,8 @@ class HardwareContext(SimContext):
         if perceive is not None:
             for obj, pose in perceive().items():
                 adr = self._free_qpos_adr(obj)
-                if adr is None:
-                    continue
-                data.qpos[adr : adr + 3] = pose[:3, 3]
-                quat = np.zeros(4)
-                mujoco.mju_mat2Quat(quat, np.ascontiguousarray(pose[:3, :3]).reshape(9))
-                data.qpos[adr + 3 : adr + 7] = quat
+                if adr is not None:
+                    write_free_joint_pose(data, adr, pose)
         elif self.grasp_manager is not None:
             mujoco.mj_kinematics(self.model, data)
             self.grasp_manager.update_attached_poses(data)
@@ -296,14 +293,9 @@ class LoopbackDriver:
         """Ground-truth poses of free bodies: the loopback's stand-in for perception."""
         out = {}
         model, data = self.model, self.data
-        for j in range(model.njnt):
-            if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE:
-                continue
-            body = int(model.jnt_bodyid[j])
-            adr = int(model.jnt_qposadr[j])
-            out[model.body(body).name] = pose_from_pos_quat(
-                data.qpos[adr : adr + 3], data.qpos[adr + 3 : adr + 7]
-            )
+        for name, joint in free_joint_bodies(model).items():
+            adr = int(model.jnt_qposadr[joint])
+            out[name] = pose_from_pos_quat(data.qpos[adr : adr + 3], data.qpos[adr + 3 : adr + 7])
         return out
 
     def wait_for_cycle(self, dt: float) -> None:

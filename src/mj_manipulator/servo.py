@@ -322,6 +322,7 @@ class _ServoLoop:
         thresholds: ForceThresholds | None = None,
         wrench_fn: Callable[[], Any] | None = None,
         expect_contact: bool = False,
+        who: str = "this primitive",
     ) -> None:
         if not isinstance(speed, SpeedProfile):
             raise TypeError(f"speed must be a SpeedProfile, got {type(speed).__name__}")
@@ -341,6 +342,8 @@ class _ServoLoop:
         self.steps = 0
         self.thresholds = thresholds
         self.expect_contact = expect_contact
+        if thresholds is not None:  # force limits need a wrench: resolve and check it once
+            wrench_fn = _resolve_wrench_fn(arm, wrench_fn, who)
         self.wrench_fn = wrench_fn
         self.baseline = None if wrench_fn is None else np.asarray(wrench_fn(), float).reshape(6)
         self.last_wrench: np.ndarray | None = None
@@ -495,8 +498,6 @@ def servo_to_pose(
     tolerance_rot = _check_positive(tolerance_rot, "tolerance_rot")
     timeout = _check_positive(timeout, "timeout")
     gain = _check_positive(gain, "gain")
-    if thresholds is not None:
-        wrench_fn = _resolve_wrench_fn(arm, wrench_fn, "servo_to_pose with thresholds")
     loop = _ServoLoop(
         arm,
         ctx,
@@ -505,6 +506,7 @@ def servo_to_pose(
         checker=checker,
         thresholds=thresholds,
         wrench_fn=wrench_fn,
+        who="servo_to_pose with thresholds",
     )
     gain = min(gain, 0.5 / loop.dt)
     solver = getattr(arm, "ik_solver", None) if check_reachable else None
@@ -715,7 +717,6 @@ def ft_guarded_move(
     timeout = _check_positive(timeout, "timeout")
     thresholds = ForceThresholds() if thresholds is None else thresholds
     speed = SpeedProfile() if speed is None else speed
-    wrench_fn = _resolve_wrench_fn(arm, wrench_fn, "ft_guarded_move")
     loop = _ServoLoop(
         arm,
         ctx,
@@ -725,6 +726,7 @@ def ft_guarded_move(
         thresholds=thresholds,
         wrench_fn=wrench_fn,
         expect_contact=expect_contact,
+        who="ft_guarded_move",
     )
     if expect_contact:
         end = (OutcomeKind.NO_CONTACT, False, "no contact within max_distance")
@@ -759,8 +761,6 @@ def safe_retract(
     max_distance = _check_positive(max_distance, "max_distance")
     timeout = _check_positive(timeout, "timeout")
     speed = SpeedProfile() if speed is None else speed
-    if thresholds is not None:
-        wrench_fn = _resolve_wrench_fn(arm, wrench_fn, "safe_retract with thresholds")
     loop = _ServoLoop(
         arm,
         ctx,
@@ -769,6 +769,7 @@ def safe_retract(
         checker=checker,
         thresholds=thresholds,
         wrench_fn=wrench_fn,
+        who="safe_retract with thresholds",
     )
     end = (OutcomeKind.SUCCESS, True, "retracted the full distance")
     return _run_line(loop, v, frame, max_distance, timeout, end)

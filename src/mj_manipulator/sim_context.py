@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.executor import KinematicExecutor, PhysicsExecutor
+from mj_manipulator.free_joints import free_qpos_adr
 from mj_manipulator.grasp_verifier import GraspState, GraspVerifier
 from mj_manipulator.ownership import OwnerLevel, OwnershipRegistry
 
@@ -852,13 +853,7 @@ class SimContext:
         return np.asarray(qpos, dtype=int), np.asarray(qvel, dtype=int)
 
     def _free_qpos_adr(self, body_name: str) -> int | None:
-        bid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, body_name)
-        if bid < 0 or self.model.body_jntnum[bid] == 0:
-            return None
-        j = int(self.model.body_jntadr[bid])
-        if self.model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE:
-            return None
-        return int(self.model.jnt_qposadr[j])
+        return free_qpos_adr(self.model, body_name)
 
     def arm(self, name: str) -> Any:
         """Per-arm controller (grasp/release) for ``name``."""

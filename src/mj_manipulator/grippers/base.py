@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mj_manipulator.free_joints import free_joint_of
+
 logger = logging.getLogger(__name__)
 
 
@@ -213,7 +215,7 @@ class ParallelGripper:
     def held_body_ids(self, data: mujoco.MjData | None = None) -> list[int]:
         """Free-floating bodies touching both fingers (candidates for a held object)."""
         both = self.finger_contacts(data).both()
-        return sorted(b for b in both if _has_free_joint(self.model, b))
+        return sorted(b for b in both if free_joint_of(self.model, b) is not None)
 
     def is_holding(self, object_name: str | None = None) -> bool:
         """True when both fingers touch ``object_name`` (any free body when None)."""
@@ -236,11 +238,6 @@ class ParallelGripper:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(hand_type={self._hand_type!r}, arm={self.arm_name!r})"
-
-
-def _has_free_joint(model: mujoco.MjModel, body: int) -> bool:
-    start, num = int(model.body_jntadr[body]), int(model.body_jntnum[body])
-    return any(model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE for j in range(start, start + num))
 
 
 def stiffen_finger_contacts(

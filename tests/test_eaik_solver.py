@@ -278,6 +278,25 @@ class TestSixDofFastPath:
             assert len(fast) == len(slow)
             np.testing.assert_allclose(np.array(fast), np.array(slow), atol=1e-9)
 
+    def test_elbow_just_past_its_limit_is_rejected(self, ur5e):
+        # the UR5e elbow range (±3.1415) is 1.8e-4 rad short of 2π: an elbow of 3.14155 has
+        # no in-limit alias, so that branch goes and the other branches stay
+        solver = ur5e.ik_solver
+        q = np.array([0.4, -1.3, 3.14155, -1.0, 0.7, 0.2])
+        assert not ur5e.within_limits(q)
+        target = ur5e.forward_kinematics(q)
+        raw = solver._sweep.robot.calculate_IK(solver.frame.site_in_base(target)).Q
+        assert np.any(np.abs(np.abs(raw[:, 2]) - 3.14155) < 1e-6)  # EAIK finds that branch
+        sols = solver.solve_valid(target, q_init=q)
+        assert sols and all(ur5e.within_limits(s) for s in sols)
+        assert all(abs(abs(s[2]) - 3.14155) > 1e-6 for s in sols)
+        solver._fast_6 = False
+        try:
+            slow = solver.solve_valid(target, q_init=q)
+        finally:
+            solver._fast_6 = True
+        np.testing.assert_allclose(np.array(sols), np.array(slow), atol=1e-9)
+
     def test_solves_singular_poses(self, ur5e):
         # wrist straight (q5 = 0) or elbow straight (q3 = 0): EAIK often marks every row
         # least-squares; the exact ones are kept

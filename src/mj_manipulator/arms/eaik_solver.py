@@ -32,6 +32,7 @@ from mj_manipulator.arms.joint_ranges import (
     JointRanges,
     drop_duplicate_rows,
     order_by_distance,
+    rows_by_distance,
 )
 from mj_manipulator.arms.poe import PoEChain
 from mj_manipulator.transforms import rotation_about
@@ -604,7 +605,7 @@ class MuJoCoEAIKSolver:
             ranges = self.ranges
             a = np.minimum(np.maximum(q_ref - math.pi, ranges._win_lo), ranges._win_hi)
             window = self._window = (key, a, q_ref - a, {})
-        # JointRanges.nearest_in_limits and order_by_distance, inlined: this path is
+        # JointRanges.nearest_in_limits and order_by_distance, unrolled: this path is
         # bound by numpy's per-call cost, which is ~3x lower for operands of one shape
         # and memory order, so the window start a and q_ref - a are kept tiled per row
         # count in EAIK's (Fortran) order
@@ -619,28 +620,14 @@ class MuJoCoEAIKSolver:
         np.mod(r, TWO_PI, out=r)  # r - (q_ref - a) is the offset from q_ref
         out = r + tiles[0]
         offset = tiles[1]
-        for j, lo, hi, hi_slack in self.ranges._narrow_limits:  # window may overrun the top
-            values = out[:, j].tolist()
-            if max(values) > hi_slack:
-                keep = out[:, j] <= hi_slack
-                out, r, offset = out[keep], r[keep], window[2]
-                if out.shape[0] == 0:
-                    return []
-                values = out[:, j].tolist()
-            if min(values) < lo or max(values) > hi:
-                np.clip(out[:, j], lo, hi, out=out[:, j])
-        n = out.shape[0]
-        if n == 1:
-            return [out[0]]
+        out, kept = self.ranges.fit_narrow(out)
+        if kept is not None:
+            r, offset = r[kept], window[2]
+        if out.shape[0] <= 1:
+            return list(out)
         r -= offset
         r *= r
-        dist = np.dot(r, self._ones).tolist()
-        if max_solutions == 1:
-            return [out[dist.index(min(dist))]]
-        order = sorted(range(n), key=dist.__getitem__)
-        if max_solutions is not None:
-            order = order[:max_solutions]
-        return [out[i] for i in order]
+        return rows_by_distance(out, np.dot(r, self._ones).tolist(), max_solutions)
 
     def __repr__(self) -> str:
         lock = "" if self.fixed_joint_index is None else f", locked={self.fixed_joint_index}"

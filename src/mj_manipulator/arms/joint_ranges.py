@@ -166,16 +166,31 @@ class JointRanges:
         out = Q - a
         np.mod(out, TWO_PI, out=out)
         out += a
-        for j, lo, hi, hi_slack in self._narrow_limits:  # the window may overrun the top
+        return self.fit_narrow(out)[0]
+
+    def fit_narrow(self, out: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Window-mapped rows with the joints narrower than 2π fitted to their limits.
+
+        Such a joint's window starts at its lower limit and can overrun the upper one:
+        rows beyond it (plus slack) are dropped, the rest clipped onto the limits (in
+        place). Returns ``(rows, kept)`` with ``kept`` the indices of the kept input rows,
+        or None when every row was kept.
+        """
+        kept = None
+        for j, lo, hi, hi_slack in self._narrow_limits:
             values = out[:, j].tolist()
+            if not values:
+                break
             if max(values) > hi_slack:
-                out = out[out[:, j] <= hi_slack]
-                if out.shape[0] == 0:
-                    return out
+                mask = out[:, j] <= hi_slack
+                out = out[mask]
+                kept = np.flatnonzero(mask) if kept is None else kept[mask]
                 values = out[:, j].tolist()
+                if not values:
+                    break
             if min(values) < lo or max(values) > hi:
                 np.clip(out[:, j], lo, hi, out=out[:, j])
-        return out
+        return out, kept
 
     def within(self, Q: np.ndarray, tol: float = 0.0) -> np.ndarray:
         """Row mask of configurations inside the limits (widened by ``tol``)."""
@@ -219,15 +234,20 @@ def order_by_distance(
     Duplicates are not removed here; callers pass de-duplicated sets (see
     :func:`drop_duplicate_rows`).
     """
-    n = Q.shape[0]
-    if n <= 1:
+    if Q.shape[0] <= 1:
         return list(Q)
     diff = Q - q_ref
     diff *= diff
-    dist = diff.sum(axis=1).tolist()
+    return rows_by_distance(Q, diff.sum(axis=1).tolist(), max_solutions)
+
+
+def rows_by_distance(
+    Q: np.ndarray, dist: list[float], max_solutions: int | None = None
+) -> list[np.ndarray]:
+    """Rows of ``Q`` in increasing ``dist`` (stable), at most ``max_solutions`` of them."""
     if max_solutions == 1:
         return [Q[dist.index(min(dist))]]
-    order = sorted(range(n), key=dist.__getitem__)  # stable, like a mergesort argsort
+    order = sorted(range(len(dist)), key=dist.__getitem__)
     if max_solutions is not None:
         order = order[:max_solutions]
     return [Q[i] for i in order]

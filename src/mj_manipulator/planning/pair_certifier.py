@@ -16,8 +16,9 @@ after k can carry any point of the geom relative to that axis). The second one i
 tighter for short segments.
 
 A segment that fails for some pairs is split inside the stretch their end distances leave
-uncovered, and only those pairs are examined on the two halves: a pair that passed on a
-segment is safe on all of it. Lower bounds come from bounding spheres and world-aligned
+uncovered (into 2 to ``max_pieces`` pieces), and only those pairs are examined on the
+pieces - new samples fill bounds for them alone: a pair that passed on a segment is safe
+on all of it. Lower bounds come from bounding spheres and world-aligned
 boxes; exact distances (``mujoco.mj_geomDistance``, capped at what the test needs) only
 for pairs whose bounds are not enough. Two permanently close links (the Panda's link5 and
 link7 are 2 cm apart) then only need fine samples where the joints between them move.
@@ -235,8 +236,7 @@ class PairwiseCertifier:
 
         Everything but exact distances is computed while the data is posed at each
         configuration, so later queries on a sample need no re-posing. Filling K samples
-        at once costs about as many numpy calls as filling one (the certificate is bound
-        by numpy's per-call overhead, not by arithmetic).
+        at once takes the same number of numpy calls as filling one.
         """
         qs = [np.ascontiguousarray(q, dtype=float) for q in qs]
         keys = [q.tobytes() for q in qs]

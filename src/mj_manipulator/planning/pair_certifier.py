@@ -34,20 +34,12 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from mj_manipulator.collision import BoundRows, PairBounds
 from mj_manipulator.planning.joint_space import JointSpace
 
-_PLANE = int(mujoco.mjtGeom.mjGEOM_PLANE)
 #: Twist arm given to moving geoms a partial sample did not fill: any motion then gets
 #: an enormous first-order bound, so the lever-arm bound decides (sound, looser).
 _UNFILLED_TWIST = 1e30
-_BOUNDED = [
-    int(mujoco.mjtGeom.mjGEOM_SPHERE),
-    int(mujoco.mjtGeom.mjGEOM_CAPSULE),
-    int(mujoco.mjtGeom.mjGEOM_ELLIPSOID),
-    int(mujoco.mjtGeom.mjGEOM_CYLINDER),
-    int(mujoco.mjtGeom.mjGEOM_BOX),
-    int(mujoco.mjtGeom.mjGEOM_MESH),
-]
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -76,11 +68,7 @@ class _Sample:
 class _Selection(NamedTuple):
     """Which pair bounds and moving-geom data a batch of samples fills (index arrays)."""
 
-    box_rows: np.ndarray  # pairs bounded by spheres and world boxes
-    box_ia: np.ndarray  # their geoms, as indices into the pair geoms
-    box_ib: np.ndarray
-    box_rsum: np.ndarray  # sums of their bounding-sphere radii
-    planes: list  # (rows, plane geom, other geom, other radius) per plane side
+    pairs: BoundRows  # the pairs, for PairBounds.bounds
     moving: np.ndarray  # moving geoms (indices into the moving-geom list)
     moving_in_pairs: np.ndarray  # the same geoms as indices into the pair geoms
     all_moving: bool
@@ -145,8 +133,8 @@ class PairwiseCertifier:
         k = np.arange(n)
         self._mask = ((k[None, :] > lo[:, None]) & (k[None, :] <= hi[:, None])).astype(float)
         self._moving, self._pair_moving = np.unique(g_down, return_inverse=True)
-        self._pair_geoms, inverse = np.unique(np.concatenate([g1, g2]), return_inverse=True)
-        self._pair_ia, self._pair_ib = inverse[: g1.size], inverse[g1.size :]
+        self._bounds = PairBounds(model, g1, g2)
+        self._pair_geoms = self._bounds.geoms
         self._R = geom_levers[self._moving]
         # x @ _suffix: suffix sums Σ_{j>=k} x_j; x @ _strict_prefix: Σ_{j<k} x_j
         self._suffix = np.tril(np.ones((n, n)))
@@ -158,16 +146,6 @@ class PairwiseCertifier:
         self._local_corners = aabb[:, None, :3] + signs[None, :, :] * aabb[:, None, 3:]
         self._local_corners_t = np.ascontiguousarray(self._local_corners.transpose(0, 2, 1))
         self._corner_radius = np.linalg.norm(self._local_corners, axis=2).max(axis=1)
-        self._rbound = model.geom_rbound.astype(float)
-        types = model.geom_type
-        bounded1, bounded2 = np.isin(types[g1], _BOUNDED), np.isin(types[g2], _BOUNDED)
-        self._kind = np.full(g1.size, 3, dtype=int)  # 0 boxes, 1/2 plane first/second, 3 none
-        self._kind[bounded1 & bounded2] = 0
-        self._kind[(types[g1] == _PLANE) & bounded2] = 1
-        self._kind[(types[g2] == _PLANE) & bounded1] = 2
-        U = self._pair_geoms
-        self._aabb_centre = np.ascontiguousarray(model.geom_aabb[U, :3])
-        self._aabb_half = np.ascontiguousarray(model.geom_aabb[U, 3:])
         self._every_pair = self._selection(np.arange(g1.size))
         self._hinge = model.jnt_type[joint_ids] == int(mujoco.mjtJoint.mjJNT_HINGE)
         self._all_hinges = bool(self._hinge.all())
@@ -182,25 +160,9 @@ class PairwiseCertifier:
 
     def _selection(self, rows: np.ndarray) -> _Selection:
         """Index arrays for filling the bounds of ``rows`` (and of their moving geoms)."""
-        kind = self._kind[rows]
-        box = rows[kind == 0]
-        planes = []
-        for code, plane, other in (
-            (1, self._pair_ia, self._pair_ib),
-            (2, self._pair_ib, self._pair_ia),
-        ):
-            sel = rows[kind == code]
-            if sel.size:
-                planes.append(
-                    (sel, plane[sel], other[sel], self._rbound[self._pair_geoms[other[sel]]])
-                )
         moving = np.unique(self._pair_moving[rows])
         return _Selection(
-            box,
-            self._pair_ia[box],
-            self._pair_ib[box],
-            self._rbound[self.g1[box]] + self._rbound[self.g2[box]],
-            planes,
+            self._bounds.select(rows),
             moving,
             self._moving_in_pairs[moving],
             moving.size == self._moving.size,
@@ -272,7 +234,7 @@ class PairwiseCertifier:
             axes[i] = d.xaxis[self.joint_ids]
         rot = xmat.reshape(K, U.size, 3, 3)
         axis_dist, twist_arm = self._geom_axis_data(xpos, rot, anchors, axes, sel)
-        lower, upper = self._pair_bounds(xpos, rot, sel)
+        lower, upper = self._bounds.bounds(xpos, rot, sel.pairs)
         return [
             _Sample(
                 qs[i].copy(), lower[i], upper[i], anchors[i], axes[i], axis_dist[i], twist_arm[i]
@@ -308,37 +270,6 @@ class PairwiseCertifier:
         axis_dist[:, sel.moving] = perp.max(axis=2)
         twist_arm[:, sel.moving] = twist
         return axis_dist, twist_arm
-
-    def _pair_bounds(self, xpos, rot, sel) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper bounds on the selected pairs' signed distances (K, pairs).
-
-        Lower: bounding spheres and world-aligned boxes (planes: the other geom's sphere).
-        Upper: the geoms' centres lie inside them (primitives; mesh geoms are centred on
-        their convex hull's centre of mass), so the signed distance is at most the centre
-        distance (or, for a plane, the centre's height above it).
-        """
-        K = xpos.shape[0]
-        lower = np.full((K, self.g1.size), -np.inf)
-        upper = np.full((K, self.g1.size), np.inf)
-        if sel.box_rows.size:
-            # world-aligned boxes once per geom (far fewer geoms than pairs), then per pair
-            C = xpos + (rot @ self._aabb_centre[:, :, None])[..., 0]
-            H = (np.abs(rot) @ self._aabb_half[:, :, None])[..., 0]
-            ia, ib = sel.box_ia, sel.box_ib
-            gap = np.abs(C[:, ia] - C[:, ib]) - H[:, ia] - H[:, ib]
-            worst = gap.max(axis=2)
-            np.maximum(gap, 0.0, out=gap)
-            boxed = np.where(worst > 0, np.sqrt((gap * gap).sum(axis=2)), worst)
-            diff = xpos[:, ia] - xpos[:, ib]
-            centre = np.sqrt((diff * diff).sum(axis=2))
-            lower[:, sel.box_rows] = np.maximum(boxed, centre - sel.box_rsum)
-            upper[:, sel.box_rows] = centre
-        for rows, plane, other, r_other in sel.planes:
-            normal = rot[:, plane][..., 2]  # z axes (K, rows, 3)
-            offset = ((xpos[:, other] - xpos[:, plane]) * normal).sum(axis=2)
-            lower[:, rows] = offset - r_other
-            upper[:, rows] = offset
-        return lower, upper
 
     def _fill_exact(self, s: _Sample, rows: np.ndarray, caps: np.ndarray) -> None:
         """Exact signed distances (capped) for ``rows`` of sample ``s``."""

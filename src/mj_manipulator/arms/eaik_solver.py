@@ -443,10 +443,10 @@ class MuJoCoEAIKSolver:
         self._fast_6 = self.dof == 6 and self.ranges._all_revolute
         # caches of the 6-DOF fast path: (reference bytes, window start, q_ref - start,
         # both tiled per row count)
-        # and (base xmat bytes, base xpos bytes, world-frame EAIK robot or None)
+        # and (base pose key, world-frame EAIK robot or None)
         self._window: tuple = (b"", None, None, {})
         self._ones = np.ones(self.dof)
-        self._world: tuple = (b"", b"", None)
+        self._world: tuple = ((b"", b""), None)
 
     # ------------------------------------------------------------------ helpers
     def _q_ref(self, q_init) -> np.ndarray:
@@ -542,18 +542,18 @@ class MuJoCoEAIKSolver:
             return order_by_distance(self.ranges.nearest_aliases(Qw, q_ref), q_ref, max_solutions)
         return []
 
-    def _rebuild_world_robot(self, xmat: bytes, xpos: bytes) -> None:
-        """Re-express the chain in the world frame, EE offset included, for the live base.
+    def _rebuild_world_robot(self, base_key: tuple[bytes, bytes]) -> None:
+        """Re-express the chain in the world frame, EE offset included, for a base pose key.
 
         EAIK builds a 6-DOF robot in microseconds, so the fast path rebuilds it whenever
         the base moves and then takes world-frame EE poses as they are. A re-expressed
         chain that EAIK no longer decomposes (rounding) falls back to the base-frame
         robot and a pose transform per call.
         """
-        R = self.frame._base_xmat.reshape(3, 3)
+        R = np.frombuffer(base_key[0]).reshape(3, 3)  # the pose the key was read from
         H = self.H @ R.T
         P = self.P @ R.T
-        P[0] += self.frame._base_xpos
+        P[0] += np.frombuffer(base_key[1])
         R6T = R @ self.R6T
         tcp = self.frame.tcp_offset
         if tcp is not None:
@@ -561,7 +561,7 @@ class MuJoCoEAIKSolver:
             R6T = R6T @ tcp[:3, :3]
         robot = _make_robot(H, P, R6T)
         # one tuple, swapped in one assignment: safe for solvers shared between threads
-        self._world = (xmat, xpos, robot if robot.has_known_decomposition() else None)
+        self._world = (base_key, robot if robot.has_known_decomposition() else None)
 
     def _solve_valid_6(self, pose: np.ndarray, q_init, max_solutions: int | None) -> list:
         """The 6-DOF ``solve_valid`` in as few numpy calls as possible.
@@ -577,13 +577,13 @@ class MuJoCoEAIKSolver:
         singularities) are not merged.
         """
         frame = self.frame
-        xmat, xpos = frame._base_xmat.tobytes(), frame._base_xpos.tobytes()
+        key = frame.base_key()
         world = self._world
-        if xmat != world[0] or xpos != world[1]:
-            self._rebuild_world_robot(xmat, xpos)
+        if key != world[0]:
+            self._rebuild_world_robot(key)
             world = self._world
-        if world[2] is not None:
-            sol = world[2].calculate_IK(pose)
+        if world[1] is not None:
+            sol = world[1].calculate_IK(pose)
         else:
             sol = self._sweep.robot.calculate_IK(frame.site_in_base(pose))
         Q = sol.Q

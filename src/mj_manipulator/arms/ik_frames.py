@@ -64,8 +64,7 @@ class BaseFrameTarget:
         # views into the live data (MjData arrays are never reallocated)
         self._base_xmat = data.xmat[self.base_body_id]
         self._base_xpos = data.xpos[self.base_body_id]
-        self._cached_xmat = b""
-        self._cached_xpos = b""
+        self._cached_key = (b"", b"")
         self._cached_world_to_base = np.eye(4)
 
     def world_to_base(self) -> np.ndarray:
@@ -77,12 +76,16 @@ class BaseFrameTarget:
         out[:3, 3] = -(R.T @ p)
         return out
 
+    def base_key(self) -> tuple[bytes, bytes]:
+        """The base body's live world rotation and position as bytes: equal keys, same pose."""
+        return self._base_xmat.tobytes(), self._base_xpos.tobytes()
+
     def site_in_base(self, pose_world: np.ndarray) -> np.ndarray:
         """EE site pose in the base frame for a world EE pose (``tcp_offset`` removed)."""
-        xmat, xpos = self._base_xmat.tobytes(), self._base_xpos.tobytes()
-        if xmat != self._cached_xmat or xpos != self._cached_xpos:  # moved, or first call
+        key = self.base_key()
+        if key != self._cached_key:  # the base moved, or first call
             self._cached_world_to_base = self.world_to_base().copy()
-            self._cached_xmat, self._cached_xpos = xmat, xpos
+            self._cached_key = key
         T = self._cached_world_to_base @ pose_world
         if self._tcp_inv is not None:
             T = T @ self._tcp_inv

@@ -60,7 +60,6 @@ class BaseFrameTarget:
             inv[:3, :3] = tcp[:3, :3].T
             inv[:3, 3] = -tcp[:3, :3].T @ tcp[:3, 3]
             self._tcp_inv = inv
-        self._world_to_base = np.eye(4)
         # views into the live data (MjData arrays are never reallocated)
         self._base_xmat = data.xmat[self.base_body_id]
         self._base_xpos = data.xpos[self.base_body_id]
@@ -68,12 +67,11 @@ class BaseFrameTarget:
         self._cached_world_to_base = np.eye(4)
 
     def world_to_base(self) -> np.ndarray:
-        """Inverse of the base body's live world pose (4x4; reused buffer, copy to keep)."""
-        R = self.data.xmat[self.base_body_id].reshape(3, 3)
-        p = self.data.xpos[self.base_body_id]
-        out = self._world_to_base
+        """Inverse of the base body's live world pose (a new 4x4)."""
+        R = self._base_xmat.reshape(3, 3)
+        out = np.eye(4)
         out[:3, :3] = R.T
-        out[:3, 3] = -(R.T @ p)
+        out[:3, 3] = -(R.T @ self._base_xpos)
         return out
 
     def base_key(self) -> tuple[bytes, bytes]:
@@ -84,7 +82,7 @@ class BaseFrameTarget:
         """EE site pose in the base frame for a world EE pose (``tcp_offset`` removed)."""
         key = self.base_key()
         if key != self._cached_key:  # the base moved, or first call
-            self._cached_world_to_base = self.world_to_base().copy()
+            self._cached_world_to_base = self.world_to_base()
             self._cached_key = key
         T = self._cached_world_to_base @ pose_world
         if self._tcp_inv is not None:

@@ -10,11 +10,11 @@ import mujoco
 import numpy as np
 
 from mj_manipulator import CollisionChecker, GraspManager
-from mj_manipulator.arm import Arm
-from mj_manipulator.config import ArmConfig, KinematicLimits
-from mj_manipulator.continuous_collision import ContinuousCollisionChecker
-from mj_manipulator.environment import Environment
-from mj_manipulator.menagerie import menagerie_scene
+from mj_manipulator.model.arm import Arm
+from mj_manipulator.core.config import ArmConfig, KinematicLimits
+from mj_manipulator.collision.continuous import ContinuousCollisionChecker
+from mj_manipulator.world.environment import Environment
+from mj_manipulator.world.menagerie import menagerie_scene
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
 TABLE_TOP = 0.4

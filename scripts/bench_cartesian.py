@@ -17,13 +17,13 @@ import time
 import mujoco
 import numpy as np
 
-from mj_manipulator.arm import Arm
-from mj_manipulator.cartesian import CartesianController, CartesianControllerConfig
-from mj_manipulator.cartesian_qp import OsqpSettings, make_box_qp_solver
-from mj_manipulator.config import ArmConfig, KinematicLimits
-from mj_manipulator.environment import Environment
-from mj_manipulator.menagerie import menagerie_model_dir
-from mj_manipulator.transforms import pose_error
+from mj_manipulator.model.arm import Arm
+from mj_manipulator.control.cartesian import CartesianController, CartesianControllerConfig
+from mj_manipulator.control.cartesian_qp import OsqpSettings, make_box_qp_solver
+from mj_manipulator.core.config import ArmConfig, KinematicLimits
+from mj_manipulator.world.environment import Environment
+from mj_manipulator.world.menagerie import menagerie_model_dir
+from mj_manipulator.core.transforms import pose_error
 
 EARLIER_STEP_US = 128.0  # step time of the earlier system, for the ratio
 WEIGHTS = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
@@ -210,8 +210,8 @@ def bench_solver_accuracy(arm: Arm, problems: int) -> None:
 def bench_limits(arms, count: int) -> None:
     print(f"\n== {count} random steps per arm: limit violations (must be 0) ==")
     counter = _HoldCounter()
-    logging.getLogger("mj_manipulator.cartesian").addHandler(counter)
-    logging.getLogger("mj_manipulator.cartesian").setLevel(logging.DEBUG)
+    logging.getLogger("mj_manipulator.control.cartesian").addHandler(counter)
+    logging.getLogger("mj_manipulator.control.cartesian").setLevel(logging.DEBUG)
     for arm in arms:
         for solver in ("boxqp", "osqp", "pgd"):
             if solver == "pgd" and arm.name != "panda":
@@ -247,8 +247,8 @@ def bench_limits(arms, count: int) -> None:
                 f"{counter.count}; step median {np.median(times) / 1e3:.1f} µs, "
                 f"p99 {np.percentile(times, 99) / 1e3:.1f} µs"
             )
-    logging.getLogger("mj_manipulator.cartesian").removeHandler(counter)
-    logging.getLogger("mj_manipulator.cartesian").setLevel(logging.WARNING)
+    logging.getLogger("mj_manipulator.control.cartesian").removeHandler(counter)
+    logging.getLogger("mj_manipulator.control.cartesian").setLevel(logging.WARNING)
 
 
 def bench_singularity(ur5e: Arm) -> None:

@@ -19,10 +19,10 @@ import fcl
 import mujoco
 import numpy as np
 
-from mj_manipulator.collision import CollisionChecker
-from mj_manipulator.continuous_collision import ContinuousCollisionChecker, fcl_geometry
-from mj_manipulator.grasp_manager import GraspManager
-from mj_manipulator.menagerie import menagerie_scene
+from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.collision.continuous import ContinuousCollisionChecker, fcl_geometry
+from mj_manipulator.collision.grasp_manager import GraspManager
+from mj_manipulator.world.menagerie import menagerie_scene
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
 

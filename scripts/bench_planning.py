@@ -40,10 +40,10 @@ from mj_manipulator.arms.franka import (
     add_franka_finger_exclude,
     create_franka_arm,
 )
-from mj_manipulator.environment import Environment
-from mj_manipulator.menagerie import menagerie_file
+from mj_manipulator.world.environment import Environment
+from mj_manipulator.world.menagerie import menagerie_file
 from mj_manipulator.planning import EdgeResolution, MotionValidator
-from mj_manipulator.planning.arm_planning import planning_context
+from mj_manipulator.planning.arm_planner import planning_context
 
 MBM_ROOT = Path("/work/shared/benchmarks/mbm_panda")
 SCENARIOS = ("table_pick", "box", "cage")
@@ -383,7 +383,7 @@ def run_mbm(args) -> None:
 # ---------------------------------------------------------------------------- part b
 def worktop_env() -> Environment:
     """Menagerie Panda scene with a worktop and catalog objects on it."""
-    from mj_manipulator.objects import add_object_to_spec
+    from mj_manipulator.world.objects import add_object_to_spec
 
     spec = mujoco.MjSpec.from_file(str(menagerie_file("franka_emika_panda", "scene.xml")))
     add_franka_ee_site(spec)

@@ -16,7 +16,7 @@ import logging
 import statistics
 import sys
 
-from mj_manipulator.cli import run_scenario
+from mj_manipulator.apps.cli import run_scenario
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 
-from mj_manipulator.config import KinematicLimits
-from mj_manipulator.trajectory import Trajectory, retime_path
+from mj_manipulator.core.config import KinematicLimits
+from mj_manipulator.trajectory.trajectory import Trajectory, retime_path
 
 LIMITS = KinematicLimits(
     velocity=np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]) / 2,

@@ -24,10 +24,10 @@ import time
 
 import numpy as np
 
-from mj_manipulator.cartesian import CartesianController
-from mj_manipulator.servo import SpeedProfile, safe_retract, servo_to_pose
-from mj_manipulator.teleop import TeleopConfig, TeleopController
-from mj_manipulator.transforms import make_pose, pose_error, rotation_about, rotation_log
+from mj_manipulator.control.cartesian import CartesianController
+from mj_manipulator.control.servo import SpeedProfile, safe_retract, servo_to_pose
+from mj_manipulator.control.teleop import TeleopConfig, TeleopController
+from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about, rotation_log
 
 SCENE = {"objects": {"can": 1}}
 

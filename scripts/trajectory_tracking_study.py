@@ -48,9 +48,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mj_manipulator.plotting import BLUE, ORANGE, PALETTE, Series, plot_panels, write_png
-from mj_manipulator.sim_context import SimContext, SimContextConfig
-from mj_manipulator.transforms import make_pose, rotation_about
+from mj_manipulator.apps.plotting import BLUE, ORANGE, PALETTE, Series, plot_panels, write_png
+from mj_manipulator.execution.sim_context import SimContext, SimContextConfig
+from mj_manipulator.core.transforms import make_pose, rotation_about
 
 ROBOTS = {
     "franka": ("mj_manipulator.demos.franka_setup", "build_franka_robot"),

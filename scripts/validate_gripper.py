@@ -4,12 +4,12 @@
     uv run python scripts/validate_gripper.py --all --samples 50 --seed 0
     uv run python scripts/validate_gripper.py --gripper franka --move-site 0.002  # try a fix
 
-Prints one report per gripper (see ``mj_manipulator.grippers.validation``) ending in
+Prints one report per gripper (see ``mj_manipulator.apps.gripper_validation``) ending in
 ``RESULT: PASS ✓ — …`` or ``RESULT: FAIL ✗ — …``. Exit code: 0 when every gripper passes,
 1 when one fails (or its model cannot be loaded), 2 for bad arguments.
 
 To check a new gripper, add a ``GripperSetup`` (spec loader, mount body, grasp-site pose, hand
-type, pad bodies, open joint positions) to the registry in ``mj_manipulator.grippers.validation``
+type, pad bodies, open joint positions) to the registry in ``mj_manipulator.apps.gripper_validation``
 and run this script with its name, or pass your own setup to ``validate_gripper`` from Python.
 The trial options (``--move-site``, ``--finger-length``, ``--max-aperture``) try a suggested fix
 before you edit any code.
@@ -20,14 +20,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from mj_manipulator.grippers.validation import (
+from mj_manipulator.apps.gripper_validation import (
     GripperSetup,
     get_gripper_setup,
     gripper_setups,
     validate_gripper,
 )
-from mj_manipulator.menagerie import MenagerieNotFoundError
-from mj_manipulator.objects import object_types
+from mj_manipulator.world.menagerie import MenagerieNotFoundError
+from mj_manipulator.world.objects import object_types
 
 EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from mj_manipulator.menagerie import MenagerieNotFoundError, menagerie_model_dir
+from mj_manipulator.world.menagerie import MenagerieNotFoundError, menagerie_model_dir
 
 
 def _require(name: str):
@@ -91,9 +91,9 @@ def build_franka_can_scene(panda_dir, *, can_mass: float = 0.1, stiffen: bool = 
     import mujoco
     import numpy as np
 
-    from mj_manipulator.arm import Arm, add_subtree_gravcomp
-    from mj_manipulator.config import ArmConfig, KinematicLimits
-    from mj_manipulator.environment import Environment
+    from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
+    from mj_manipulator.core.config import ArmConfig, KinematicLimits
+    from mj_manipulator.world.environment import Environment
     from mj_manipulator.grippers.franka import (
         FRANKA_FINGER_LENGTH,
         FRANKA_PALM_OFFSET_FROM_HAND,
@@ -133,9 +133,9 @@ def build_iiwa_robotiq_can_scene(iiwa14_dir, *, can_mass: float = 0.1):
     import mujoco
     import numpy as np
 
-    from mj_manipulator.arm import Arm, add_subtree_gravcomp
-    from mj_manipulator.config import ArmConfig, KinematicLimits
-    from mj_manipulator.environment import Environment
+    from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
+    from mj_manipulator.core.config import ArmConfig, KinematicLimits
+    from mj_manipulator.world.environment import Environment
     from mj_manipulator.grippers.robotiq import (
         ROBOTIQ_2F85_FINGER_LENGTH,
         RobotiqGripper,

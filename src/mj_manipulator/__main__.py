@@ -2,6 +2,6 @@
 
 import sys
 
-from mj_manipulator.cli import main
+from mj_manipulator.apps.cli import main
 
 sys.exit(main())

@@ -35,7 +35,7 @@ from mj_manipulator.arms.joint_ranges import (
     rows_by_distance,
 )
 from mj_manipulator.arms.poe import PoEChain
-from mj_manipulator.transforms import rotation_about
+from mj_manipulator.core.transforms import rotation_about
 
 logger = logging.getLogger(__name__)
 

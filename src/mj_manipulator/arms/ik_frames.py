@@ -11,7 +11,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from mj_manipulator.transforms import validate_pose
+from mj_manipulator.core.transforms import validate_pose
 
 #: Fast pose validation used at IK entry points (the same function as validate_pose).
 check_pose = validate_pose

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from mj_manipulator.arm import add_subtree_gravcomp
+from mj_manipulator.model.arm import add_subtree_gravcomp
 from mj_manipulator.arms.factory import ArmDescription, arm_factory
 
 if TYPE_CHECKING:  # pragma: no cover

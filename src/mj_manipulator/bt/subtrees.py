@@ -1,7 +1,7 @@
 """Subtree builders: pickup and place as flat Sequences of leaf nodes, without recovery.
 
 Recovery (retry other grasps, back off, carry the object home, go home) lives in
-:mod:`mj_manipulator.primitives`; wrap these sequences in selectors to add your own
+:mod:`mj_manipulator.skills.primitives`; wrap these sequences in selectors to add your own
 (see ``docs/behavior-trees.md``).
 """
 

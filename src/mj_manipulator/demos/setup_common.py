@@ -8,7 +8,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mj_manipulator.robot import RobotBase
+from mj_manipulator.skills.robot import RobotBase
 from mj_manipulator.scenarios import (
     Scenario,
     ScenarioSpec,

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mj_manipulator.free_joints import free_joint_of
+from mj_manipulator.core.free_joints import free_joint_of
 
 logger = logging.getLogger(__name__)
 

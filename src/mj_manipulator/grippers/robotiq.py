@@ -179,7 +179,7 @@ def add_robotiq_finger_exclude(spec: mujoco.MjSpec, prefix: str = "") -> None:
 
 def load_robotiq_2f85_spec(*, site_name: str = ROBOTIQ_GRASP_SITE) -> mujoco.MjSpec:
     """The Menagerie 2F-85 spec with a TSR-convention grasp site at the palm, frictional pads."""
-    from mj_manipulator.menagerie import menagerie_file
+    from mj_manipulator.world.menagerie import menagerie_file
 
     spec = mujoco.MjSpec.from_file(str(menagerie_file("robotiq_2f85", "2f85.xml")))
     mount = spec.body(ROBOTIQ_2F85_MOUNT_BODY)

@@ -34,7 +34,7 @@ from mj_manipulator.planning.motion_validator import MotionValidator
 from mj_manipulator.planning.pair_certifier import PairwiseCertifier
 from mj_manipulator.planning.result import PlanningResult, PlanStatus
 
-_LAZY = {"plan_for_arm": "mj_manipulator.planning.arm_planning"}
+_LAZY = {"plan_for_arm": "mj_manipulator.planning.arm_planner"}
 
 __all__ = [
     "CBiRRT",

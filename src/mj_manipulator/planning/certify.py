@@ -22,7 +22,7 @@ functions that bound each body's motion separately).
 
 ``tol`` is extra penetration the certificate may accept. Clearance functions that already
 fold a pair's allowed penetration in (e.g. a held object resting on the table at the start
-of a lift, see :meth:`~mj_manipulator.collision.CollisionChecker.clearance`) need tol = 0:
+of a lift, see :meth:`~mj_manipulator.collision.checker.CollisionChecker.clearance`) need tol = 0:
 clearance >= 0 then means "no disallowed penetration", along the segment too.
 """
 

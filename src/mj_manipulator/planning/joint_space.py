@@ -40,7 +40,7 @@ class JointSpace:
 
     @classmethod
     def for_arm(cls, arm) -> JointSpace:
-        """The joint space of an :class:`~mj_manipulator.arm.Arm` (limits and continuity)."""
+        """The joint space of an :class:`~mj_manipulator.model.arm.Arm` (limits and continuity)."""
         lower, upper = arm.get_joint_limits()
         return cls(lower, upper, np.asarray(arm.is_continuous, dtype=bool))
 

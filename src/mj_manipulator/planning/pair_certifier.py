@@ -34,7 +34,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from mj_manipulator.collision import BoundRows, PairBounds
+from mj_manipulator.collision.checker import BoundRows, PairBounds
 from mj_manipulator.planning.joint_space import JointSpace
 
 #: Twist arm given to moving geoms a partial sample did not fill: any motion then gets

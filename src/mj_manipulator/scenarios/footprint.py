@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mj_manipulator.objects import ObjectType, get_object_type
+from mj_manipulator.world.objects import ObjectType, get_object_type
 
 _UPRIGHT_TOL = 1e-6
 

@@ -4,7 +4,7 @@ Placement happens in two stages. :func:`sample_layout` is pure geometry: it draw
 (x, y, yaw) for each object by rejection sampling until every footprint lies inside the
 worktop (shrunk by its margin) and keeps ``clearance`` from every other footprint, fixture
 and keep-out region. :func:`scatter_objects` then activates the objects in an
-:class:`~mj_manipulator.environment.Environment`, asks MuJoCo for contacts, and re-draws
+:class:`~mj_manipulator.world.environment.Environment`, asks MuJoCo for contacts, and re-draws
 any object that penetrates something the geometry did not know about (a robot link, an
 untracked geom) by more than the tolerance.
 """
@@ -20,11 +20,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mj_manipulator.objects import get_object_type
+from mj_manipulator.world.objects import get_object_type
 from mj_manipulator.scenarios.errors import ScatterError
 from mj_manipulator.scenarios.footprint import Footprint, footprint_of_type
 from mj_manipulator.scenarios.worktop import WorktopPose
-from mj_manipulator.transforms import make_pose, rotation_about
+from mj_manipulator.core.transforms import make_pose, rotation_about
 
 logger = logging.getLogger(__name__)
 

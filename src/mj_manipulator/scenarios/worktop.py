@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mj_manipulator.transforms import make_pose, pose_inverse, validate_pose
+from mj_manipulator.core.transforms import make_pose, pose_inverse, validate_pose
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from mj_manipulator.transforms import pose_inverse
+from mj_manipulator.core.transforms import pose_inverse
 from mj_manipulator.tsr.core import TSR, _as_pose_array, as_generator
 from mj_manipulator.tsr.rpy import closest_rpy_in_box
 

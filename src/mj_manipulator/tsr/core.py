@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from mj_manipulator.transforms import pose_inverse, validate_pose
+from mj_manipulator.core.transforms import pose_inverse, validate_pose
 from mj_manipulator.tsr.rpy import closest_rpy_in_box, rpy_to_matrix
 
 __all__ = ["TSR", "as_generator", "validate_bounds"]

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mj_manipulator.transforms import validate_pose
+from mj_manipulator.core.transforms import validate_pose
 from mj_manipulator.tsr.core import TSR
 
 __all__ = [

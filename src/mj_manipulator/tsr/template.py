@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from mj_manipulator.transforms import validate_pose
+from mj_manipulator.core.transforms import validate_pose
 from mj_manipulator.tsr.core import TSR, validate_bounds
 
 __all__ = ["TSRTemplate", "instantiate_all"]

@@ -1,0 +1,183 @@
+"""``python -m mj_manipulator``: run a scenario headless or open the interactive console."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+logger = logging.getLogger(__name__)
+
+#: Bundled robots: CLI name -> (display name, setup module, builder function).
+_ROBOTS: dict[str, tuple[str, str, str]] = {
+    "franka": ("Franka", "mj_manipulator.demos.franka_setup", "build_franka_robot"),
+    "iiwa14": ("iiwa14", "mj_manipulator.demos.iiwa14_setup", "build_iiwa14_robot"),
+}
+
+
+def robot_names() -> list[str]:
+    """Names accepted by ``--robot``."""
+    return sorted(_ROBOTS)
+
+
+def build_robot(name: str, scenario: Any = None, *, seed: int | None = None) -> Any:
+    """Build a bundled robot by CLI name, with pools sized for ``scenario``."""
+    if name not in _ROBOTS:
+        raise ValueError(f"unknown robot {name!r}; robots: {', '.join(robot_names())}")
+    _, module, builder = _ROBOTS[name]
+    return getattr(importlib.import_module(module), builder)(scenario, seed=seed)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """The command-line parser."""
+    parser = argparse.ArgumentParser(
+        prog="python -m mj_manipulator",
+        description="Run a manipulation scenario on a bundled robot (headless or interactive).",
+    )
+    parser.add_argument("--robot", default="franka", help=f"one of: {', '.join(robot_names())}")
+    parser.add_argument("--scenario", help="scenario name (see --list-scenarios) or a .py path")
+    parser.add_argument("--list-scenarios", action="store_true", help="list scenarios and exit")
+    parser.add_argument("--kinematic", action="store_true", help="kinematic mode (no physics)")
+    parser.add_argument("--viewer", default="none", choices=["none", "mujoco"])
+    parser.add_argument("--run", metavar="FUNCTION", help="run a scenario function headless")
+    parser.add_argument("--seed", type=int, default=None, help="seed for layout and planning")
+    parser.add_argument("--report", metavar="PATH", help="write the run summary as JSON")
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging")
+    return parser
+
+
+def _print_scenarios(out=None) -> None:
+    from mj_manipulator.scenarios import list_scenarios
+
+    out = sys.stdout if out is None else out
+    infos = list_scenarios()
+    if not infos:
+        print("no scenarios found", file=out)
+    for info in infos:
+        print(f"{info.name:<20} {info.description}", file=out)
+
+
+def _scenario_names() -> list[str]:
+    from mj_manipulator.scenarios import list_scenarios
+
+    return [i.name for i in list_scenarios()]
+
+
+def run_scenario(
+    robot_name: str,
+    scenario_name: str,
+    function: str,
+    *,
+    physics: bool = True,
+    seed: int | None = None,
+    viewer: str = "none",
+) -> Any:
+    """Build a robot, run one scenario function to the end and judge the result (RunReport)."""
+    from mj_manipulator.skills.run_report import RunReport, failures_of, judge_scene
+    from mj_manipulator.scenarios import load_scenario
+
+    scenario = load_scenario(scenario_name)
+    functions = scenario.functions
+    if function not in functions:
+        raise ValueError(
+            f"scenario {scenario.name!r} has no function {function!r}; "
+            f"functions: {', '.join(sorted(functions)) or '(none)'}"
+        )
+    t0 = time.perf_counter()
+    robot = build_robot(robot_name, scenario, seed=seed)
+    result, error = None, None
+    with robot.session(physics=physics, viewer=viewer) as ctx:
+        sim0 = ctx.time
+        try:
+            result = scenario.bind(robot)[function]()
+        except Exception as exc:  # a crash is reported, not raised
+            logger.exception("scenario function %s raised", function)
+            error = f"{type(exc).__name__}: {exc}"
+        if physics:
+            ctx.advance(0.5)
+        sim_time = ctx.time - sim0
+        objects, containers = judge_scene(robot)
+    return RunReport(
+        robot=robot_name,
+        scenario=scenario.name,
+        function=function,
+        physics=physics,
+        seed=getattr(robot.scene_record, "seed", seed),
+        wall_time=time.perf_counter() - t0,
+        sim_time=sim_time,
+        objects=objects,
+        containers=containers,
+        failures=failures_of(robot),
+        result=result,
+        error=error,
+    )
+
+
+def run_headless(args: argparse.Namespace) -> int:
+    """Run ``--run FUNCTION`` of ``--scenario`` to the end; print (and write) the report."""
+    try:
+        report = run_scenario(
+            args.robot,
+            args.scenario,
+            args.run,
+            physics=not args.kinematic,
+            seed=args.seed,
+            viewer=args.viewer,
+        )
+    except (ValueError, ImportError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(report.to_text())
+    if args.report:
+        report.write_json(args.report)
+        print(f"report written to {args.report}")
+    return 1 if report.error else 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the process exit code."""
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if args.list_scenarios:
+        _print_scenarios()
+        return 0
+    if args.robot not in _ROBOTS:
+        print(
+            f"error: unknown robot {args.robot!r}; robots: {', '.join(robot_names())}",
+            file=sys.stderr,
+        )
+        return 2
+    if args.scenario is not None and args.scenario.endswith(".py"):
+        if not Path(args.scenario).is_file():
+            print(f"error: no scenario file at {args.scenario}", file=sys.stderr)
+            return 2
+    elif args.scenario is not None:
+        names = _scenario_names()
+        if args.scenario not in names:
+            print(
+                f"error: unknown scenario {args.scenario!r}; scenarios: {', '.join(names)}",
+                file=sys.stderr,
+            )
+            return 2
+    if args.run is not None:
+        if args.scenario is None:
+            print("error: --run needs --scenario", file=sys.stderr)
+            return 2
+        return run_headless(args)
+    if args.report:
+        print("error: --report needs --run", file=sys.stderr)
+        return 2
+    from mj_manipulator.apps.console import run_console
+
+    try:
+        return run_console(args)
+    except (ImportError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

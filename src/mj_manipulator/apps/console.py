@@ -1,0 +1,98 @@
+"""The interactive scenario console: IPython with the robot, context and scenario bound.
+
+The simulation runs on a background loop thread (paced to wall time) while you type, so the
+world keeps moving between commands; every command you issue is submitted to that loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import logging
+from typing import Any
+
+logger = logging.getLogger(__name__)
+
+_BANNER = """mj_manipulator console — robot: {robot}, scenario: {scenario}, mode: {mode}
+  robot.pickup(target=None)   robot.place(destination=None)   robot.go_home()
+  robot.find_objects()        robot.holding()                 robot.reset(seed=None)
+  estop()  clear_estop()  release()   ctx (the SimContext)   scenarios()   load(name)
+{functions}"""
+
+
+def _describe(functions: dict[str, Any]) -> str:
+    if not functions:
+        return "  (no scenario loaded: load('recycling'))"
+    lines = []
+    for name, fn in sorted(functions.items()):
+        doc = (inspect.getdoc(getattr(fn, "func", fn)) or "").split("\n")[0]
+        lines.append(f"  {name}()  {doc}")
+    return "scenario functions:\n" + "\n".join(lines)
+
+
+def build_namespace(robot: Any, ctx: Any, scenario: Any) -> dict[str, Any]:
+    """Names available at the console prompt."""
+    from mj_manipulator.scenarios import list_scenarios, load_scenario
+
+    namespace: dict[str, Any] = {"robot": robot, "ctx": ctx}
+
+    def estop(reason: str = "console E-stop") -> None:
+        """Stop all motion now."""
+        ctx.estop(reason)
+
+    def clear_estop() -> None:
+        """Release the E-stop."""
+        ctx.clear_estop()
+
+    def release() -> None:
+        """Open every gripper and forget held objects."""
+        for name in robot.arms:
+            ctx.arm(name).release()
+
+    def scenarios() -> list[str]:
+        """Names of the available scenarios."""
+        return [i.name for i in list_scenarios()]
+
+    def load(name: str, seed: int | None = None) -> None:
+        """Apply another scenario and bind its functions (pools permitting)."""
+        new = load_scenario(name)
+        robot.reset(new, seed=seed)
+        namespace.update(new.bind(robot))
+        print(_describe(new.bind(robot)))
+
+    namespace.update(estop=estop, clear_estop=clear_estop, release=release)
+    namespace.update(scenarios=scenarios, load=load)
+    if scenario is not None:
+        namespace.update(scenario.bind(robot))
+    return namespace
+
+
+def run_console(args: argparse.Namespace) -> int:
+    """Build the robot, start the background loop and open IPython (or a plain REPL)."""
+    from mj_manipulator.apps.cli import build_robot
+    from mj_manipulator.scenarios import load_scenario
+
+    scenario = load_scenario(args.scenario) if args.scenario else None
+    robot = build_robot(args.robot, scenario, seed=args.seed)
+    physics = not args.kinematic
+    with robot.session(physics=physics, viewer=args.viewer, realtime=True) as ctx:
+        ctx.start_background(realtime=True)
+        namespace = build_namespace(robot, ctx, scenario)
+        functions = scenario.bind(robot) if scenario is not None else {}
+        banner = _BANNER.format(
+            robot=args.robot,
+            scenario=scenario.name if scenario else "(none)",
+            mode="physics" if physics else "kinematic",
+            functions=_describe(functions),
+        )
+        try:
+            from IPython.terminal.embed import InteractiveShellEmbed
+        except ImportError:
+            import code
+
+            code.interact(banner=banner, local=namespace)
+        else:
+            shell = InteractiveShellEmbed(banner1=banner, user_ns=namespace)
+            shell()
+        ctx.stop_background()
+    return 0

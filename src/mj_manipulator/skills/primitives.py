@@ -1,0 +1,495 @@
+"""Pick, place and go-home with recovery, on top of planning, IK and an ExecutionContext.
+
+Each primitive is a sequence of stages (choose grasps, plan, approach, grasp, lift, ...).
+Any stage can fail; a failure is recorded as an :class:`AttemptRecord` with the stage and
+the reason, the robot is backed out to a safe state (release what it should not hold,
+retreat along the approach), and the next candidate (grasp, object, arm) is tried. No
+exception from a planner, IK solver or retimer escapes a primitive: it becomes a failed
+attempt. A primitive reports success only when the world agrees (the object is really
+between the fingers after a grasp; really inside the container after a place).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from mj_manipulator.planning.cartesian_path import plan_cartesian_path, translational_waypoints
+from mj_manipulator.core.transforms import make_pose, pose_inverse
+from mj_manipulator.tsr.placements import object_tsr_to_ee_tsr
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mj_manipulator.skills.robot import RobotBase
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class PrimitiveConfig:
+    """Distances, speeds, sample counts and timeouts of the primitives."""
+
+    pregrasp_distance: float = 0.08
+    lift_height: float = 0.12
+    retreat_height: float = 0.06
+    grasp_samples: int = 32
+    grasp_goals: int = 6
+    place_samples: int = 32
+    place_goals: int = 6
+    max_grasp_rounds: int = 3
+    max_place_rounds: int = 3
+    planning_timeout: float = 4.0
+    approach_speed_scale: float = 0.4
+    transit_speed_scale: float = 1.0
+    settle_time: float = 0.8
+    container_margin: float = 0.0
+    drop_spacing: float = 0.09
+
+
+@dataclass
+class AttemptRecord:
+    """One try of one stage that did not work, and why."""
+
+    primitive: str
+    stage: str
+    reason: str
+    object_name: str | None = None
+    arm: str | None = None
+
+
+@dataclass
+class PrimitiveResult:
+    """Outcome of a primitive: success, what it acted on, failed attempts and timing."""
+
+    success: bool
+    primitive: str
+    object_name: str | None = None
+    arm: str | None = None
+    destination: str | None = None
+    reason: str = ""
+    attempts: list[AttemptRecord] = field(default_factory=list)
+    wall_time: float = 0.0
+    sim_time: float = 0.0
+
+    def __bool__(self) -> bool:
+        return self.success
+
+
+class _StageError(Exception):
+    """Internal: a stage failed with a reason (caught inside the primitives)."""
+
+    def __init__(self, stage: str, reason: str) -> None:
+        super().__init__(f"{stage}: {reason}")
+        self.stage = stage
+        self.reason = reason
+
+
+# ---------------------------------------------------------------------------- helpers
+def _execute_path(
+    robot: RobotBase, arm_name: str, path: np.ndarray, speed_scale: float, stage: str
+) -> None:
+    """Retime a joint path (scaled limits, every sample collision-checked) and execute it."""
+    arm = robot.arms[arm_name]
+    limits = arm.config.kinematic_limits
+    if speed_scale < 1.0:
+        limits = limits.scaled(speed_scale, speed_scale)
+    try:
+        traj = arm.retime(path, limits=limits, control_dt=robot.ctx.control_dt, entity=arm_name)
+    except Exception as exc:  # RetimingError and anything numerical
+        raise _StageError(stage, f"retiming failed: {exc}") from exc
+    result = robot.ctx.execute(traj)
+    if not result:
+        raise _StageError(stage, f"execution {result.status.value}: {result.message}")
+
+
+def _plan_to_goals(
+    robot: RobotBase, arm_name: str, goals: list[np.ndarray], stage: str
+) -> tuple[np.ndarray, int]:
+    """Plan from the current configuration to any of ``goals``; (path, reached goal index)."""
+    arm = robot.arms[arm_name]
+    try:
+        result = arm.plan_to_configurations(
+            goals, timeout=robot.config.planning_timeout, seed=robot.next_seed()
+        )
+    except Exception as exc:
+        raise _StageError(stage, f"planner error: {type(exc).__name__}: {exc}") from exc
+    if not result.success or result.path is None:
+        raise _StageError(stage, f"planning {result.status.value}: {result.message}")
+    return np.asarray(result.path), int(result.goal_index or 0)
+
+
+def _cartesian(
+    robot: RobotBase,
+    arm_name: str,
+    direction,
+    distance: float,
+    stage: str,
+    *,
+    frame: str = "world",
+    q_start: np.ndarray | None = None,
+    allow_partial: bool = False,
+) -> np.ndarray:
+    """IK-continuous straight-line path from ``q_start`` (default: now) along ``direction``."""
+    arm = robot.arms[arm_name]
+    q0 = arm.get_joint_positions() if q_start is None else q_start
+    start = arm.forward_kinematics(q0)
+    waypoints = translational_waypoints(start, direction, distance, frame=frame)
+    checker = robot.collision_checker(arm_name)
+    result = plan_cartesian_path(
+        arm, waypoints, q_start=q0, is_valid=checker.is_valid, allow_partial=allow_partial
+    )
+    if result.path is None:
+        raise _StageError(stage, f"cartesian path failed: {result.reason}")
+    return result.path
+
+
+def _try_retreat(robot: RobotBase, arm_name: str, distance: float) -> None:
+    """Best-effort move straight up; never raises."""
+    try:
+        path = _cartesian(robot, arm_name, [0, 0, 1], distance, "retreat", allow_partial=True)
+        if len(path) > 1:
+            _execute_path(robot, arm_name, path, robot.config.approach_speed_scale, "retreat")
+    except Exception as exc:
+        logger.info("retreat on %s skipped: %s", arm_name, exc)
+
+
+def _arm_order(robot: RobotBase, arm: str | None, object_name: str | None) -> list[str]:
+    if arm is not None:
+        if arm not in robot.arms:
+            raise ValueError(f"arm: unknown arm {arm!r}; arms: {sorted(robot.arms)}")
+        return [arm]
+    names = list(robot.arms)
+    if object_name is None or len(names) == 1:
+        return names
+    p = robot.env.get_object_pose(object_name)[:3, 3]
+
+    def reach(n: str) -> float:
+        base = robot.arms[n].forward_kinematics(robot.arms[n].get_joint_positions())[:3, 3]
+        return float(np.linalg.norm(base - p))
+
+    return sorted(names, key=reach)
+
+
+# ---------------------------------------------------------------------------- pickup
+@dataclass
+class _GraspPlan:
+    q_pregrasp: np.ndarray
+    approach: np.ndarray
+    template: str
+
+
+def _grasp_plans(robot: RobotBase, arm_name: str, object_name: str) -> list[_GraspPlan]:
+    """Sampled grasps whose pregrasp IK is valid and whose straight approach is feasible."""
+    arm, cfg = robot.arms[arm_name], robot.config
+    hand_type = arm.gripper.hand_type
+    candidates = robot.grasp_source.get_grasps(object_name, hand_type)
+    if not candidates:
+        raise _StageError("grasps", f"no grasp template fits {object_name} for {hand_type}")
+    rng = robot.rng
+    checker = robot.collision_checker(arm_name)
+    q_now = arm.get_joint_positions()
+    back = make_pose(translation=[0.0, 0.0, -cfg.pregrasp_distance])
+    scored: list[tuple[float, np.ndarray, np.ndarray, str]] = []
+    for k in range(cfg.grasp_samples):
+        cand = candidates[int(rng.integers(len(candidates)))] if k else candidates[0]
+        T_grasp = cand.tsr.sample(rng)
+        T_pre = T_grasp @ back
+        for q_pre in arm.ik_solver.solve_valid(T_pre, q_now)[:3]:
+            if checker.is_valid(q_pre):
+                scored.append((float(np.linalg.norm(q_pre - q_now)), q_pre, T_grasp, cand.template))
+                break
+    scored.sort(key=lambda s: s[0])
+    plans: list[_GraspPlan] = []
+    for _, q_pre, T_grasp, template in scored:
+        if len(plans) >= cfg.grasp_goals:
+            break
+        approach = plan_cartesian_path(
+            arm, [arm.forward_kinematics(q_pre), T_grasp], q_start=q_pre, is_valid=checker.is_valid
+        )
+        if approach.success and approach.path is not None:
+            plans.append(_GraspPlan(q_pre, approach.path, template))
+    if not plans:
+        raise _StageError(
+            "grasps",
+            f"none of {len(scored)} reachable pregrasps of {object_name} has a free approach",
+        )
+    return plans
+
+
+def _pickup_object(robot: RobotBase, arm_name: str, object_name: str) -> None:
+    """One full pick of one object with one arm; raises _StageError on any failure."""
+    cfg = robot.config
+    plans = _grasp_plans(robot, arm_name, object_name)
+    path, index = _plan_to_goals(robot, arm_name, [p.q_pregrasp for p in plans], "plan_to_pregrasp")
+    plan = plans[index]
+    _execute_path(robot, arm_name, path, cfg.transit_speed_scale, "move_to_pregrasp")
+    _execute_path(robot, arm_name, plan.approach, cfg.approach_speed_scale, "approach")
+    held = robot.ctx.arm(arm_name).grasp(object_name)
+    if held != object_name:
+        robot.ctx.arm(arm_name).release()
+        _execute_path(robot, arm_name, plan.approach[::-1], cfg.approach_speed_scale, "back_off")
+        raise _StageError("grasp", f"{object_name} not between both fingers after closing")
+    try:
+        lift = _cartesian(robot, arm_name, [0, 0, 1], cfg.lift_height, "lift", allow_partial=True)
+        _execute_path(robot, arm_name, lift, cfg.approach_speed_scale, "lift")
+    except _StageError:
+        robot.ctx.arm(arm_name).release()
+        raise
+    if robot.holding(arm_name) != object_name or not robot.gripper_has(arm_name, object_name):
+        robot.ctx.arm(arm_name).release()
+        raise _StageError("lift", f"{object_name} slipped out during the lift")
+
+
+def pickup(
+    robot: RobotBase, target: str | None = None, *, arm: str | None = None
+) -> PrimitiveResult:
+    """Pick up ``target`` (instance or type name; None = any object on the worktop)."""
+    t0, sim0 = time.perf_counter(), robot.ctx.time
+    result = PrimitiveResult(False, "pickup")
+    try:
+        objects = robot.find_objects(target)
+    except ValueError as exc:
+        result.reason = str(exc)
+        return result
+    if not objects:
+        result.reason = f"no object matching {target!r} on the worktop"
+        return result
+    free_arms = [a for a in _arm_order(robot, arm, None) if robot.holding(a) is None]
+    if not free_arms:
+        result.reason = "every arm is already holding something; place it first"
+        return result
+    for object_name in objects:
+        for arm_name in _arm_order(robot, arm, object_name):
+            if arm_name not in free_arms:
+                continue
+            for _ in range(robot.config.max_grasp_rounds):
+                if robot.ctx.is_estopped:
+                    result.reason = "E-stop engaged"
+                    return _finish(robot, result, t0, sim0)
+                try:
+                    _pickup_object(robot, arm_name, object_name)
+                except _StageError as fail:
+                    _record(result, "pickup", fail.stage, fail.reason, object_name, arm_name)
+                    _recover(robot, arm_name, fail.stage)
+                    if fail.stage == "grasps":
+                        break  # resampling grasps of the same object will not help
+                    continue
+                except Exception as exc:
+                    _record(result, "pickup", "error", repr(exc), object_name, arm_name)
+                    logger.exception("pickup of %s crashed; recovering", object_name)
+                    _recover(robot, arm_name, "error")
+                    continue
+                result.success = True
+                result.object_name, result.arm = object_name, arm_name
+                return _finish(robot, result, t0, sim0)
+    result.reason = result.attempts[-1].reason if result.attempts else "no attempt possible"
+    _go_home_quietly(robot, arm)
+    return _finish(robot, result, t0, sim0)
+
+
+# ---------------------------------------------------------------------------- place
+def _resolve_destination(robot: RobotBase, destination: str | None) -> str:
+    available = robot.grasp_source.list_destinations()
+    if destination is None:
+        if not available:
+            raise ValueError("no destination in the scene (no container or surface)")
+        return available[0]
+    if destination in available:
+        return destination
+    env = robot.env
+    by_type = [
+        d for d in available if d in env.object_names() and env.object_type_name(d) == destination
+    ]
+    if by_type:
+        return by_type[0]
+    raise ValueError(f"unknown destination {destination!r}; destinations: {available}")
+
+
+def _place_goals(robot: RobotBase, arm_name: str, object_name: str, destination: str) -> list:
+    arm, cfg, env = robot.arms[arm_name], robot.config, robot.env
+    placements = robot.grasp_source.get_placements(destination, object_name)
+    if not placements:
+        raise _StageError("placements", f"{object_name} does not fit {destination}")
+    T_object_ee = pose_inverse(env.get_object_pose(object_name)) @ arm.get_ee_pose()
+    ee_tsrs = [object_tsr_to_ee_tsr(p.tsr, T_object_ee) for p in placements]
+    checker = robot.collision_checker(arm_name)
+    q_now = arm.get_joint_positions()
+    T_ee_object = pose_inverse(T_object_ee)
+    occupied = _contents_xy(robot, destination, object_name)
+    scored = []
+    for k in range(cfg.place_samples):
+        tsr = ee_tsrs[k % len(ee_tsrs)]
+        T = tsr.sample(robot.rng)
+        for q in arm.ik_solver.solve_valid(T, q_now)[:3]:
+            if checker.is_valid(q):
+                drop_xy = (T @ T_ee_object)[:2, 3]
+                crowding = _crowding(drop_xy, occupied, cfg.drop_spacing)
+                scored.append((crowding, float(np.linalg.norm(q - q_now)), q))
+                break
+    if not scored:
+        raise _StageError("placements", f"no collision-free IK over {destination}")
+    # Drop where nothing lies yet (objects dropped onto a pile can stack above the rim),
+    # then prefer the goals nearest in joint space.
+    scored.sort(key=lambda s: (s[0], s[1]))
+    return [q for _, _, q in scored[: cfg.place_goals]]
+
+
+def _contents_xy(robot: RobotBase, destination: str, exclude: str) -> np.ndarray:
+    """Horizontal positions of the objects already inside ``destination`` (a container)."""
+    env = robot.env
+    if destination not in env.object_names():
+        return np.zeros((0, 2))
+    inside = [
+        n
+        for n in env.active_objects()
+        if n != exclude
+        and env.object_type(n).is_graspable
+        and env.object_in_container(n, destination)
+    ]
+    return np.array([env.get_object_pose(n)[:2, 3] for n in inside]).reshape(-1, 2)
+
+
+def _crowding(xy: np.ndarray, occupied: np.ndarray, spacing: float) -> float:
+    """How much a drop at ``xy`` overlaps objects already there (0 = clear by ``spacing``)."""
+    if occupied.shape[0] == 0:
+        return 0.0
+    nearest = float(np.min(np.linalg.norm(occupied - xy, axis=1)))
+    return max(0.0, spacing - nearest)
+
+
+def _verify_placed(robot: RobotBase, object_name: str, destination: str) -> bool:
+    env = robot.env
+    if destination in env.object_names():
+        return bool(
+            env.object_in_container(object_name, destination, robot.config.container_margin)
+        )
+    return robot.on_surface(object_name, destination)
+
+
+def place(
+    robot: RobotBase, destination: str | None = None, *, arm: str | None = None
+) -> PrimitiveResult:
+    """Put the held object at ``destination`` (container or surface; instance or type name)."""
+    t0, sim0 = time.perf_counter(), robot.ctx.time
+    result = PrimitiveResult(False, "place")
+    arms = [a for a in _arm_order(robot, arm, None) if robot.holding(a) is not None]
+    if not arms:
+        result.reason = "not holding anything"
+        return result
+    arm_name = arms[0]
+    object_name = robot.holding(arm_name)
+    result.arm, result.object_name = arm_name, object_name
+    try:
+        dest = _resolve_destination(robot, destination)
+    except ValueError as exc:
+        result.reason = str(exc)
+        return result
+    result.destination = dest
+    cfg = robot.config
+    for _ in range(cfg.max_place_rounds):
+        if robot.ctx.is_estopped:
+            result.reason = "E-stop engaged"
+            return _finish(robot, result, t0, sim0)
+        try:
+            goals = _place_goals(robot, arm_name, object_name, dest)
+            path, _ = _plan_to_goals(robot, arm_name, goals, "plan_to_place")
+            _execute_path(robot, arm_name, path, cfg.transit_speed_scale, "transport")
+        except _StageError as fail:
+            _record(result, "place", fail.stage, fail.reason, object_name, arm_name)
+            if robot.holding(arm_name) is None or not robot.gripper_has(arm_name, object_name):
+                robot.ctx.arm(arm_name).release()
+                result.reason = f"{object_name} was dropped: {fail.reason}"
+                return _finish(robot, result, t0, sim0)
+            if fail.stage in ("plan_to_place", "placements"):
+                # A different start often unlocks a placement: carry the object home first.
+                _go_home_quietly(robot, arm_name)
+            continue
+        except Exception as exc:
+            _record(result, "place", "error", repr(exc), object_name, arm_name)
+            logger.exception("place of %s crashed; retrying", object_name)
+            continue
+        robot.ctx.arm(arm_name).release()
+        robot.ctx.advance(cfg.settle_time if robot.ctx.physics else 0.0)
+        _try_retreat(robot, arm_name, cfg.retreat_height)
+        if _verify_placed(robot, object_name, dest):
+            result.success = True
+        else:
+            pose = robot.env.get_object_pose(object_name)[:3, 3].round(3).tolist()
+            result.reason = f"{object_name} released but not inside {dest} (at {pose})"
+            _record(result, "place", "verify", result.reason, object_name, arm_name)
+        return _finish(robot, result, t0, sim0)
+    result.reason = result.attempts[-1].reason if result.attempts else "placement failed"
+    return _finish(robot, result, t0, sim0)
+
+
+# ---------------------------------------------------------------------------- go home
+def go_home(robot: RobotBase, *, arm: str | None = None) -> PrimitiveResult:
+    """Plan and move every arm (or one) to its home configuration; retreat first if stuck."""
+    t0, sim0 = time.perf_counter(), robot.ctx.time
+    result = PrimitiveResult(True, "go_home")
+    for arm_name in _arm_order(robot, arm, None):
+        home = robot.home_configuration(arm_name)
+        if np.max(np.abs(robot.arms[arm_name].get_joint_positions() - home)) < 1e-3:
+            continue
+        for round_ in range(2):
+            try:
+                path, _ = _plan_to_goals(robot, arm_name, [home], "plan_home")
+                _execute_path(robot, arm_name, path, robot.config.transit_speed_scale, "go_home")
+                break
+            except _StageError as fail:
+                _record(result, "go_home", fail.stage, fail.reason, None, arm_name)
+                if round_ == 0:
+                    _try_retreat(robot, arm_name, robot.config.retreat_height)
+        else:
+            result.success = False
+            result.arm = arm_name
+            result.reason = result.attempts[-1].reason
+    return _finish(robot, result, t0, sim0)
+
+
+# ---------------------------------------------------------------------------- recovery
+def _record(result: PrimitiveResult, primitive: str, stage: str, reason: str, obj, arm) -> None:
+    logger.info("%s %s failed at %s: %s", primitive, obj or "", stage, reason)
+    result.attempts.append(AttemptRecord(primitive, stage, reason, obj, arm))
+
+
+def _recover(robot: RobotBase, arm_name: str, stage: str) -> None:
+    """Back out after a failed pickup stage: open the hand if nothing is held, retreat."""
+    try:
+        robot.ctx.hold()
+        if robot.holding(arm_name) is None:
+            gripper = robot.arms[arm_name].gripper
+            if gripper is not None and gripper.get_position() > 0.05:
+                robot.ctx.arm(arm_name).release()
+        if stage not in ("grasps", "plan_to_pregrasp"):
+            _try_retreat(robot, arm_name, robot.config.retreat_height)
+    except Exception:
+        logger.exception("recovery on %s failed", arm_name)
+
+
+def _go_home_quietly(robot: RobotBase, arm: str | None) -> None:
+    try:
+        go_home(robot, arm=arm)
+    except Exception:
+        logger.exception("go_home after a failed pickup crashed")
+
+
+def _finish(robot: RobotBase, result: PrimitiveResult, t0: float, sim0: float) -> PrimitiveResult:
+    result.wall_time = time.perf_counter() - t0
+    result.sim_time = robot.ctx.time - sim0
+    robot.last_result = result
+    robot.history.append(result)
+    return result
+
+
+__all__ = [
+    "AttemptRecord",
+    "PrimitiveConfig",
+    "PrimitiveResult",
+    "go_home",
+    "pickup",
+    "place",
+]

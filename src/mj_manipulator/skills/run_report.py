@@ -1,0 +1,171 @@
+"""What a scenario run achieved, judged from the simulation state (not from return values)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mj_manipulator.core.transforms import pose_to_pos_quat
+
+
+@dataclass
+class ObjectVerdict:
+    """Final state of one graspable object."""
+
+    name: str
+    type: str
+    position: list[float]
+    quaternion: list[float]
+    verdict: str
+    container: str | None = None
+
+
+@dataclass
+class ContainerState:
+    """Final pose and inner size of one container."""
+
+    name: str
+    type: str
+    position: list[float]
+    quaternion: list[float]
+    inner_size: list[float]
+    contents: list[str] = field(default_factory=list)
+
+
+@dataclass
+class RunReport:
+    """Summary of one scenario run."""
+
+    robot: str
+    scenario: str
+    function: str | None
+    physics: bool
+    seed: int | None
+    wall_time: float
+    sim_time: float
+    objects: list[ObjectVerdict]
+    containers: list[ContainerState]
+    failures: list[dict[str, Any]]
+    result: Any = None
+    error: str | None = None
+
+    @property
+    def placed(self) -> int:
+        """Objects verified inside a container."""
+        return sum(1 for o in self.objects if o.verdict == "in_container")
+
+    @property
+    def total(self) -> int:
+        """Graspable objects in the scene."""
+        return len(self.objects)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        out = asdict(self)
+        out["placed"] = self.placed
+        out["total"] = self.total
+        out["result"] = _jsonable(self.result)
+        return out
+
+    def write_json(self, path: str | Path) -> None:
+        """Write the report as JSON."""
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    def to_text(self) -> str:
+        """Human summary for the terminal."""
+        lines = [
+            f"robot: {self.robot}   scenario: {self.scenario}   "
+            f"mode: {'physics' if self.physics else 'kinematic'}   seed: {self.seed}",
+            f"verified in place: {self.placed}/{self.total}",
+        ]
+        for o in self.objects:
+            where = o.container or o.verdict
+            pos = ", ".join(f"{v:.3f}" for v in o.position)
+            lines.append(f"  {o.name:<14} {where:<18} at ({pos})")
+        if self.failures:
+            lines.append(f"failed attempts: {len(self.failures)}")
+            for f in self.failures[:20]:
+                lines.append(
+                    f"  {f.get('primitive')} {f.get('object') or ''} [{f.get('stage')}]: "
+                    f"{f.get('reason')}"
+                )
+        if self.error:
+            lines.append(f"error: {self.error}")
+        per = self.wall_time / self.total if self.total else 0.0
+        lines.append(
+            f"wall time {self.wall_time:.1f} s ({per:.2f} s per object), "
+            f"simulated time {self.sim_time:.1f} s"
+        )
+        return "\n".join(lines)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return repr(value)
+
+
+def judge_scene(robot: Any) -> tuple[list[ObjectVerdict], list[ContainerState]]:
+    """Verdict for every active graspable object and state of every container."""
+    env = robot.env
+    active = env.active_objects()
+    containers = [n for n in active if env.object_type(n).is_container]
+    states = []
+    for c in containers:
+        pos, quat = pose_to_pos_quat(env.get_object_pose(c))
+        opening = env.object_type(c).opening
+        states.append(
+            ContainerState(
+                c, env.object_type_name(c), pos.tolist(), quat.tolist(), list(opening.inner_size)
+            )
+        )
+    verdicts = []
+    for name in active:
+        if not env.object_type(name).is_graspable:
+            continue
+        pos, quat = pose_to_pos_quat(env.get_object_pose(name))
+        inside = next((c for c in containers if env.object_in_container(name, c)), None)
+        if inside is not None:
+            verdict = "in_container"
+            next(s for s in states if s.name == inside).contents.append(name)
+        elif robot.grasp_manager.is_grasped(name):
+            verdict = "held"
+        elif robot.on_surface(name, tol=0.02, upright=False):
+            verdict = "on_worktop"
+        else:
+            verdict = "elsewhere"
+        verdicts.append(
+            ObjectVerdict(
+                name, env.object_type_name(name), pos.tolist(), quat.tolist(), verdict, inside
+            )
+        )
+    return verdicts, states
+
+
+def failures_of(robot: Any) -> list[dict[str, Any]]:
+    """Every failed attempt recorded by the robot's primitives."""
+    out = []
+    for res in robot.history:
+        for a in res.attempts:
+            out.append(
+                {
+                    "primitive": a.primitive,
+                    "stage": a.stage,
+                    "reason": a.reason,
+                    "object": a.object_name,
+                    "arm": a.arm,
+                }
+            )
+    return out

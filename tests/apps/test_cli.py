@@ -1,0 +1,103 @@
+"""python -m mj_manipulator: flags, messages for unknown names, headless runs and reports."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mj_manipulator.apps.cli import main, make_parser, robot_names
+
+PAIR = str(Path(__file__).parents[1] / "data" / "recycling_pair.py")
+
+
+def test_list_scenarios(capsys):
+    assert main(["--list-scenarios"]) == 0
+    out = capsys.readouterr().out
+    assert "recycling" in out and "yellow tote" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--robot", "ur10"], "unknown robot 'ur10'; robots: franka, iiwa14"),
+        (["--scenario", "nope"], "unknown scenario 'nope'; scenarios: recycling"),
+        (["--run", "sort_all"], "--run needs --scenario"),
+        (["--scenario", "recycling", "--report", "x.json"], "--report needs --run"),
+        (["--scenario", "missing/dir/nope.py", "--run", "sort_all"], "no scenario file at"),
+    ],
+)
+def test_bad_arguments_explain_what_exists(argv, message, capsys):
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_unknown_function_lists_the_functions(capsys, panda_dir):
+    assert main(["--scenario", "recycling", "--run", "sort_everything"]) == 2
+    err = capsys.readouterr().err
+    assert "no function 'sort_everything'" in err and "sort_all" in err
+
+
+def test_parser_flags():
+    args = make_parser().parse_args(
+        [
+            "--robot",
+            "iiwa14",
+            "--scenario",
+            "recycling",
+            "--kinematic",
+            "--viewer",
+            "none",
+            "--run",
+            "sort_all",
+            "--seed",
+            "4",
+            "--report",
+            "r.json",
+        ]
+    )
+    assert (args.robot, args.kinematic, args.seed, args.report) == ("iiwa14", True, 4, "r.json")
+    assert robot_names() == ["franka", "iiwa14"]
+
+
+def test_headless_run_writes_a_json_report(tmp_path, panda_dir):
+    report = tmp_path / "run.json"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mj_manipulator",
+            "--scenario",
+            PAIR,
+            "--run",
+            "sort_all",
+            "--kinematic",
+            "--seed",
+            "7",
+            "--report",
+            str(report),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "verified in place: 2/2" in proc.stdout
+    assert "wall time" in proc.stdout and "simulated time" in proc.stdout
+    data = json.loads(report.read_text())
+    assert data["placed"] == data["total"] == 2
+    assert all(o["verdict"] == "in_container" for o in data["objects"])
+    for o in data["objects"]:
+        assert len(o["position"]) == 3 and len(o["quaternion"]) == 4
+    (tote,) = data["containers"]
+    assert tote["name"] == "yellow_tote_0" and len(tote["inner_size"]) == 3
+    assert sorted(tote["contents"]) == sorted(o["name"] for o in data["objects"])
+
+
+def test_a_broken_scenario_file_is_an_error_not_a_crash(tmp_path, capsys):
+    bad = tmp_path / "broken.py"
+    bad.write_text("scene = {'objects': {'can': 1}}\nraise RuntimeError('boom')\n")
+    assert main(["--scenario", str(bad), "--run", "sort_all"]) == 2
+    err = capsys.readouterr().err
+    assert "broken.py" in err and "boom" in err

@@ -1,0 +1,100 @@
+"""RobotBase on the bundled robots: object queries, scopes, sessions, resets."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mj_manipulator.skills.robot import ArmScope, RobotBase
+from mj_manipulator.core.transforms import make_pose
+
+SCENE = {"objects": {"can": 3}, "fixtures": {"yellow_tote": [[0.0, 0.45, 0.0]]}}
+
+
+@pytest.fixture(scope="module")
+def franka(panda_dir):
+    from mj_manipulator.demos.franka_setup import build_franka_robot
+
+    return build_franka_robot(SCENE, seed=0)
+
+
+def test_find_objects_lists_only_cans_on_the_worktop(franka):
+    franka.reset(SCENE, seed=0)
+    env = franka.env
+    cans = franka.find_objects("can")
+    assert sorted(cans) == ["can_0", "can_1", "can_2"]
+    # Nearest to the hand's home position first.
+    home = franka.arms["franka"].forward_kinematics(franka.home_configuration("franka"))[:3, 3]
+    dists = [np.linalg.norm(env.get_object_pose(n)[:3, 3] - home) for n in cans]
+    assert dists == sorted(dists)
+    tote = env.get_object_pose("yellow_tote_0")
+    env.set_object_pose(cans[0], tote @ make_pose(translation=[0, 0, 0.03]))
+    env.set_object_pose(cans[1], make_pose(translation=[1.5, 1.5, 0.0]))  # on the floor
+    assert franka.find_objects("can") == [cans[2]]
+    assert franka.find_objects("can_2") == ["can_2"] or cans[2] != "can_2"
+    with pytest.raises(ValueError, match="unknown target 'mug'"):
+        franka.find_objects("mug")
+
+
+def test_reset_same_seed_gives_same_layout(franka):
+    a = franka.reset(SCENE, seed=5)
+    poses_a = {n: franka.env.get_object_pose(n) for n in a.objects}
+    b = franka.reset(SCENE, seed=5)
+    for n in b.objects:
+        np.testing.assert_allclose(franka.env.get_object_pose(n), poses_a[n], atol=1e-9)
+    np.testing.assert_allclose(
+        franka.arms["franka"].get_joint_positions(), franka.home_configuration("franka")
+    )
+
+
+def test_scopes_holding_and_errors(franka):
+    franka.reset(SCENE, seed=0)
+    scope = franka["franka"]
+    assert isinstance(scope, ArmScope) and scope.arm is franka.arms["franka"]
+    assert scope.holding() is None and franka.holding() is None
+    with pytest.raises(KeyError, match="unknown arm 'left'"):
+        franka["left"]
+    with pytest.raises(ValueError, match="unknown arm 'left'"):
+        franka.holding("left")
+    with pytest.raises(RuntimeError, match="no execution context"):
+        franka.pickup()
+
+
+def test_session_binds_and_unbinds_a_context(franka):
+    with franka.session(physics=False) as ctx:
+        assert franka.ctx is ctx
+        assert ctx.control_dt == pytest.approx(0.008)
+        franka.estop("test")
+        assert ctx.is_estopped
+        franka.clear_estop()
+        assert not ctx.is_estopped
+    assert franka.ctx is None
+
+
+def test_destinations_and_worktop(franka):
+    franka.reset(SCENE, seed=0)
+    worktop = franka.get_worktop_pose()
+    assert worktop.height == pytest.approx(0.10)
+    assert franka.grasp_source.list_destinations() == ["yellow_tote_0", "worktop"]
+
+
+def test_base_class_requires_worktop_and_reset(franka):
+    bare = RobotBase(franka.env, franka.arms, grasp_manager=franka.grasp_manager)
+    with pytest.raises(NotImplementedError, match="get_worktop_pose"):
+        bare.get_worktop_pose()
+    with pytest.raises(NotImplementedError, match="reset"):
+        bare.reset()
+    with pytest.raises(ValueError, match="at least one Arm"):
+        RobotBase(franka.env, {}, grasp_manager=franka.grasp_manager)
+
+
+PAIR = str(Path(__file__).parents[1] / "data" / "recycling_pair.py")
+
+
+@pytest.mark.parametrize("robot", ["franka", "iiwa14"])
+def test_short_recycling_run_on_each_robot(robot, iiwa14_dir, robotiq_2f85_dir, panda_dir):
+    from mj_manipulator.apps.cli import run_scenario
+
+    report = run_scenario(robot, PAIR, "sort_all", physics=True, seed=1)
+    assert report.error is None
+    assert report.placed == report.total == 2, report.to_text()

@@ -15,10 +15,10 @@ from mj_manipulator.arms.franka import (
     add_franka_finger_exclude,
     create_franka_arm,
 )
+from mj_manipulator.tsr import TSR
 from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_scene
 from mj_manipulator.world.objects import add_object_to_spec
-from mj_manipulator.tsr import TSR
 
 READY = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785])
 

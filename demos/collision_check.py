@@ -10,9 +10,9 @@ import mujoco
 import numpy as np
 
 from mj_manipulator import CollisionChecker, GraspManager
-from mj_manipulator.model.arm import Arm
-from mj_manipulator.core.config import ArmConfig, KinematicLimits
 from mj_manipulator.collision.continuous import ContinuousCollisionChecker
+from mj_manipulator.core.config import ArmConfig, KinematicLimits
+from mj_manipulator.model.arm import Arm
 from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_scene
 

@@ -22,9 +22,9 @@ from mj_manipulator.arms import (
     create_iiwa14_arm,
     create_ur5e_arm,
 )
+from mj_manipulator.core.transforms import make_pose
 from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_file
-from mj_manipulator.core.transforms import make_pose
 
 np.set_printoptions(precision=3, suppress=True)
 

@@ -17,13 +17,13 @@ import time
 import mujoco
 import numpy as np
 
-from mj_manipulator.model.arm import Arm
 from mj_manipulator.control.cartesian import CartesianController, CartesianControllerConfig
 from mj_manipulator.control.cartesian_qp import OsqpSettings, make_box_qp_solver
 from mj_manipulator.core.config import ArmConfig, KinematicLimits
+from mj_manipulator.core.transforms import pose_error
+from mj_manipulator.model.arm import Arm
 from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_model_dir
-from mj_manipulator.core.transforms import pose_error
 
 EARLIER_STEP_US = 128.0  # step time of the earlier system, for the ratio
 WEIGHTS = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])

@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mj_manipulator.skills import primitives
 from mj_manipulator.core.transforms import pose_inverse, rotation_log
+from mj_manipulator.skills import primitives
 
 ROBOTS = {
     "franka": ("mj_manipulator.demos.franka_setup", "build_franka_robot", "Franka hand"),

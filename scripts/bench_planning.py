@@ -40,10 +40,10 @@ from mj_manipulator.arms.franka import (
     add_franka_finger_exclude,
     create_franka_arm,
 )
-from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.menagerie import menagerie_file
 from mj_manipulator.planning import EdgeResolution, MotionValidator
 from mj_manipulator.planning.arm_planner import planning_context
+from mj_manipulator.world.environment import Environment
+from mj_manipulator.world.menagerie import menagerie_file
 
 MBM_ROOT = Path("/work/shared/benchmarks/mbm_panda")
 SCENARIOS = ("table_pick", "box", "cage")

@@ -28,9 +28,9 @@ from mj_manipulator.arms import (
     create_ur5e_arm,
     create_xarm7_arm,
 )
+from mj_manipulator.core.transforms import rotation_log
 from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_file
-from mj_manipulator.core.transforms import rotation_log
 
 
 @dataclass

@@ -49,8 +49,8 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.apps.plotting import BLUE, ORANGE, PALETTE, Series, plot_panels, write_png
-from mj_manipulator.execution.sim_context import SimContext, SimContextConfig
 from mj_manipulator.core.transforms import make_pose, rotation_about
+from mj_manipulator.execution.sim_context import SimContext, SimContextConfig
 
 ROBOTS = {
     "franka": ("mj_manipulator.demos.franka_setup", "build_franka_robot"),

@@ -32,9 +32,9 @@ from mj_manipulator.apps.gripper_validation import (
     gripper_setups,
     sample_template_poses,
 )
+from mj_manipulator.core.transforms import pose_inverse, pose_to_pos_quat
 from mj_manipulator.world.menagerie import MenagerieNotFoundError
 from mj_manipulator.world.objects import get_object_type, object_types
-from mj_manipulator.core.transforms import pose_inverse, pose_to_pos_quat
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 HOUSING_RGB = (150, 150, 160)

@@ -91,14 +91,14 @@ def build_franka_can_scene(panda_dir, *, can_mass: float = 0.1, stiffen: bool = 
     import mujoco
     import numpy as np
 
-    from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
     from mj_manipulator.core.config import ArmConfig, KinematicLimits
-    from mj_manipulator.world.environment import Environment
     from mj_manipulator.grippers.franka import (
         FRANKA_FINGER_LENGTH,
         FRANKA_PALM_OFFSET_FROM_HAND,
         FrankaGripper,
     )
+    from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
+    from mj_manipulator.world.environment import Environment
 
     spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
     add_subtree_gravcomp(spec, "link0")
@@ -133,15 +133,15 @@ def build_iiwa_robotiq_can_scene(iiwa14_dir, *, can_mass: float = 0.1):
     import mujoco
     import numpy as np
 
-    from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
     from mj_manipulator.core.config import ArmConfig, KinematicLimits
-    from mj_manipulator.world.environment import Environment
     from mj_manipulator.grippers.robotiq import (
         ROBOTIQ_2F85_FINGER_LENGTH,
         RobotiqGripper,
         attach_robotiq_2f85,
         fix_robotiq_grip_force,
     )
+    from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
+    from mj_manipulator.world.environment import Environment
 
     spec = mujoco.MjSpec.from_file(str(iiwa14_dir / "scene.xml"))
     site = attach_robotiq_2f85(spec, "attachment_site")

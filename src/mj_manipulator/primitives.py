@@ -1,4 +1,4 @@
-"""Pick, place and go-home with recovery (re-exported from :mod:`mj_manipulator.skills.primitives`)."""
+"""Pick, place and go-home with recovery (from :mod:`mj_manipulator.skills.primitives`)."""
 
 from mj_manipulator.skills.primitives import (
     AttemptRecord,

@@ -15,7 +15,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.grippers import franka, robotiq
 from mj_manipulator.apps import gripper_validation as gv
 from mj_manipulator.apps.gripper_validation import (
     BareGripperScene,
@@ -28,9 +27,10 @@ from mj_manipulator.apps.gripper_validation import (
     sample_template_poses,
     validate_gripper,
 )
-from mj_manipulator.world.objects import ObjectType
 from mj_manipulator.core.transforms import make_pose, rotation_about
+from mj_manipulator.grippers import franka, robotiq
 from mj_manipulator.tsr.hands import get_hand
+from mj_manipulator.world.objects import ObjectType
 
 SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 GRIPPER_DIRS = {"franka": "panda_dir", "robotiq_2f85": "robotiq_2f85_dir"}

@@ -1,4 +1,4 @@
-"""Tests for mj_manipulator.apps.plotting: valid PNG bytes, and lines land on the expected pixels."""
+"""Tests for apps.plotting: valid PNG bytes, and lines land on the expected pixels."""
 
 from __future__ import annotations
 

@@ -6,7 +6,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.model.arm import Arm
 from mj_manipulator.arms import (
     FRANKA_HOME,
     GEN3_HOME,
@@ -32,8 +31,9 @@ from mj_manipulator.arms import (
     fix_franka_grip_force,
 )
 from mj_manipulator.arms.franka import FRANKA_VELOCITY_LIMITS
-from mj_manipulator.world.environment import Environment
 from mj_manipulator.grippers.franka import FRANKA_FINGER_LENGTH, FRANKA_PALM_OFFSET_FROM_HAND
+from mj_manipulator.model.arm import Arm
+from mj_manipulator.world.environment import Environment
 
 
 def _panda_spec(panda_dir, with_site=True):

@@ -23,8 +23,8 @@ from mj_manipulator.arms.iiwa14 import create_iiwa14_arm
 from mj_manipulator.arms.joint_ranges import JointRanges, drop_duplicate_rows, order_by_distance
 from mj_manipulator.arms.poe import PoEChain
 from mj_manipulator.arms.ur5e import create_ur5e_arm
-from mj_manipulator.world.environment import Environment
 from mj_manipulator.core.transforms import make_pose, rotation_about
+from mj_manipulator.world.environment import Environment
 
 FK_TOL = 1e-9
 

@@ -9,8 +9,8 @@ from mj_manipulator.arms.factory import arm_base_body_id
 from mj_manipulator.arms.gen3 import create_gen3_arm
 from mj_manipulator.arms.numerical_ik import NumericalIKSolver, rotation_error_vectors
 from mj_manipulator.arms.xarm7 import create_xarm7_arm
-from mj_manipulator.world.environment import Environment
 from mj_manipulator.core.transforms import make_pose, rotation_about, rotation_log
+from mj_manipulator.world.environment import Environment
 
 POS_TOL = 1e-5
 ROT_TOL = 1e-4

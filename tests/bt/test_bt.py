@@ -9,9 +9,9 @@ import pytest
 py_trees = pytest.importorskip("py_trees")
 
 from mj_manipulator import bt  # noqa: E402
+from mj_manipulator.core.transforms import make_pose, pose_inverse, rotation_about  # noqa: E402
 from mj_manipulator.planning.cartesian_path import CartesianPathResult  # noqa: E402
 from mj_manipulator.planning.result import PlanningResult, PlanStatus  # noqa: E402
-from mj_manipulator.core.transforms import make_pose, pose_inverse, rotation_about  # noqa: E402
 from mj_manipulator.tsr import TSR  # noqa: E402
 
 SUCCESS = py_trees.common.Status.SUCCESS

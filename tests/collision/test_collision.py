@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 
 from helpers import reach
-from mj_manipulator.model.arm import Arm
 from mj_manipulator.collision.checker import (
     DEFAULT_PENETRATION_TOLERANCE,
     CollisionChecker,
     ContactKind,
 )
-from mj_manipulator.core.config import ArmConfig, KinematicLimits
-from mj_manipulator.world.environment import Environment
 from mj_manipulator.collision.grasp_manager import GraspManager
+from mj_manipulator.core.config import ArmConfig, KinematicLimits
+from mj_manipulator.model.arm import Arm
+from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_scene
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]

@@ -14,8 +14,8 @@ from mj_manipulator.collision.continuous import (
     ContinuousStatus,
     fcl_geometry,
 )
-from mj_manipulator.world.environment import Environment
 from mj_manipulator.collision.grasp_manager import GraspManager
+from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_scene
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]

@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.world.environment import Environment
 from mj_manipulator.collision.grasp_manager import GraspManager
+from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_scene
 
 CAN_RADIUS, CAN_HALF_HEIGHT = 0.03, 0.06

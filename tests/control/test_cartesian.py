@@ -6,7 +6,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.model.arm import Arm
 from mj_manipulator.control.cartesian import (
     LIMIT_JOINT,
     LIMIT_VELOCITY,
@@ -20,9 +19,10 @@ from mj_manipulator.control.cartesian_qp import (
     upper_triangle_csc,
 )
 from mj_manipulator.core.config import ArmConfig, KinematicLimits
-from mj_manipulator.world.environment import Environment
-from mj_manipulator.execution.executor import KinematicExecutor
 from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about, rotation_log
+from mj_manipulator.execution.executor import KinematicExecutor
+from mj_manipulator.model.arm import Arm
+from mj_manipulator.world.environment import Environment
 
 PANDA_JOINTS = [f"joint{i}" for i in range(1, 8)]
 PANDA_HOME = np.array([0.0, 0.0, 0.0, -1.57079, 0.0, 1.57079, -0.7853])
@@ -566,8 +566,8 @@ def test_osqp_solver_prints_nothing(panda, capfd, polishing):
 
 
 def test_move_and_move_to_drive_a_physics_sim_context(panda_dir):
-    from mj_manipulator.model.arm import add_subtree_gravcomp
     from mj_manipulator.execution.sim_context import SimContext
+    from mj_manipulator.model.arm import add_subtree_gravcomp
 
     spec = _panda_spec(panda_dir)
     add_subtree_gravcomp(spec, "link0")

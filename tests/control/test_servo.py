@@ -6,11 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
 from mj_manipulator.collision.checker import CollisionChecker
-from mj_manipulator.core.config import ArmConfig, KinematicLimits
-from mj_manipulator.world.environment import Environment
-from mj_manipulator.execution.ownership import OwnerLevel
 from mj_manipulator.control.servo import (
     CollisionGate,
     ForceThresholds,
@@ -22,8 +18,12 @@ from mj_manipulator.control.servo import (
     safe_retract,
     servo_to_pose,
 )
-from mj_manipulator.execution.sim_context import SimContext
+from mj_manipulator.core.config import ArmConfig, KinematicLimits
 from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about, rotation_log
+from mj_manipulator.execution.ownership import OwnerLevel
+from mj_manipulator.execution.sim_context import SimContext
+from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
+from mj_manipulator.world.environment import Environment
 
 SCENE = {"objects": {"can": 1}}
 TABLE_TOP = 0.22  # top face of the F/T scene's table (m)

@@ -7,13 +7,9 @@ import threading
 import numpy as np
 import pytest
 
-from mj_manipulator.skills import primitives
-from mj_manipulator.control.cartesian import CartesianController
 from mj_manipulator.collision.checker import ContactKind
 from mj_manipulator.collision.grasp_manager import GraspManager
-from mj_manipulator.execution.hardware import HardwareContext, LoopbackDriver
-from mj_manipulator.execution.ownership import OwnerLevel
-from mj_manipulator.execution.sim_context import ExecutionStatus, SimContext
+from mj_manipulator.control.cartesian import CartesianController
 from mj_manipulator.control.teleop import (
     RECORDING_FORMAT,
     SafetyMode,
@@ -25,6 +21,10 @@ from mj_manipulator.control.teleop import (
     save_recording,
 )
 from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about, rotation_log
+from mj_manipulator.execution.hardware import HardwareContext, LoopbackDriver
+from mj_manipulator.execution.ownership import OwnerLevel
+from mj_manipulator.execution.sim_context import ExecutionStatus, SimContext
+from mj_manipulator.skills import primitives
 
 SCENE = {"objects": {"can": 1}}
 CAP_LIN, CAP_ANG = 0.10, 1.0  # TeleopConfig defaults

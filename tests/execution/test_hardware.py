@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 
 from mj_manipulator.collision.grasp_manager import GraspManager
+from mj_manipulator.core.protocols import ExecutionContext
 from mj_manipulator.execution.hardware import (
     GripperReading,
     HardwareContext,
     LoopbackDriver,
     RobotDriver,
 )
-from mj_manipulator.core.protocols import ExecutionContext
 from mj_manipulator.execution.sim_context import SimContext
 from mj_manipulator.trajectory.trajectory import Trajectory
 

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from mj_manipulator.collision.grasp_manager import GraspManager
+from mj_manipulator.execution.sim_context import SimContext
 from mj_manipulator.grippers.robotiq import (
     ROBOTIQ_2F85_TRAJECTORY,
     RobotiqGripper,
     fix_robotiq_grip_force,
 )
-from mj_manipulator.execution.sim_context import SimContext
 from mj_manipulator.trajectory.trajectory import Trajectory
 
 

@@ -4,10 +4,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
 from mj_manipulator.core.config import ArmConfig, KinematicLimits
-from mj_manipulator.world.environment import Environment
 from mj_manipulator.core.transforms import make_pose, rotation_log
+from mj_manipulator.model.arm import Arm, add_subtree_gravcomp
+from mj_manipulator.world.environment import Environment
 
 IIWA_JOINTS = [f"joint{i}" for i in range(1, 8)]
 

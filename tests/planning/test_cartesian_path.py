@@ -5,14 +5,14 @@ import itertools
 import numpy as np
 import pytest
 
+from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about, rotation_log
 from mj_manipulator.planning.cartesian_path import (
     interpolate_poses,
     local_ik,
     plan_cartesian_path,
     translational_waypoints,
 )
-from mj_manipulator.collision.checker import CollisionChecker
-from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about, rotation_log
 
 SCENE = {"objects": {"can": 1}}
 

@@ -10,8 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.objects import get_object_type
+from mj_manipulator.core.transforms import make_pose, pose_inverse, rotation_about
 from mj_manipulator.scenarios import (
     SEARCH_PATH_VARIABLE,
     Footprint,
@@ -34,7 +33,8 @@ from mj_manipulator.scenarios import (
     sample_layout,
     scatter_objects,
 )
-from mj_manipulator.core.transforms import make_pose, pose_inverse, rotation_about
+from mj_manipulator.world.environment import Environment
+from mj_manipulator.world.objects import get_object_type
 
 RECYCLING_LIKE = {"objects": {"can": 5}, "fixtures": {"yellow_tote": [[0.0, 0.45, 0.0]]}}
 MIXED = {

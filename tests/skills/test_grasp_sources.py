@@ -4,10 +4,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.world.environment import Environment
-from mj_manipulator.skills.grasp_sources import CatalogGraspSource, Surface
 from mj_manipulator.core.transforms import make_pose
+from mj_manipulator.skills.grasp_sources import CatalogGraspSource, Surface
 from mj_manipulator.tsr.hands import get_hand
+from mj_manipulator.world.environment import Environment
 
 
 def _floor_spec():

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from mj_manipulator.skills import primitives
-from mj_manipulator.planning.result import PlanningResult, PlanStatus
 from mj_manipulator.core.transforms import make_pose
+from mj_manipulator.planning.result import PlanningResult, PlanStatus
+from mj_manipulator.skills import primitives
 
 TWO_CANS = {"objects": {"can": 2}, "fixtures": {"yellow_tote": [[0.0, 0.45, 0.0]]}}
 

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mj_manipulator.skills.robot import ArmScope, RobotBase
 from mj_manipulator.core.transforms import make_pose
+from mj_manipulator.skills.robot import ArmScope, RobotBase
 
 SCENE = {"objects": {"can": 3}, "fixtures": {"yellow_tote": [[0.0, 0.45, 0.0]]}}
 

@@ -7,8 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.grippers import franka, robotiq
 from mj_manipulator.core.transforms import make_pose, pose_inverse, pose_to_pos_quat, rotation_about
+from mj_manipulator.grippers import franka, robotiq
 from mj_manipulator.tsr import (
     FrankaHand,
     ParallelJawGripper,

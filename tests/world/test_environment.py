@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about
 from mj_manipulator.world.environment import PARK_DEPTH, Environment, EnvironmentState
 from mj_manipulator.world.objects import add_object_to_spec, get_object_type
-from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about
 
 TOTE_POSE = make_pose(translation=[0.6, 0.0, 0.0])
 

@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from mj_manipulator.core.transforms import make_pose, quat_to_matrix, rotation_about
 from mj_manipulator.world.objects import (
     ObjectType,
     add_object_to_spec,
@@ -15,7 +16,6 @@ from mj_manipulator.world.objects import (
     object_types,
     register_object_type,
 )
-from mj_manipulator.core.transforms import make_pose, quat_to_matrix, rotation_about
 
 SOLID_TYPES = [n for n in object_types() if not get_object_type(n).is_container]
 CONTAINER_TYPES = object_types("container")

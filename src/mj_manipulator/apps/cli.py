@@ -78,8 +78,8 @@ def run_scenario(
     viewer: str = "none",
 ) -> Any:
     """Build a robot, run one scenario function to the end and judge the result (RunReport)."""
-    from mj_manipulator.skills.run_report import RunReport, failures_of, judge_scene
     from mj_manipulator.scenarios import load_scenario
+    from mj_manipulator.skills.run_report import RunReport, failures_of, judge_scene
 
     scenario = load_scenario(scenario_name)
     functions = scenario.functions

@@ -37,17 +37,6 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from mj_manipulator.grippers import franka, robotiq
-from mj_manipulator.grippers._robotiq_2f85_trajectory import (
-    ROBOTIQ_2F85_TRAJECTORY,
-    ROBOTIQ_2F85_TRAJECTORY_JOINTS,
-)
-from mj_manipulator.world.objects import (
-    ObjectType,
-    add_object_to_spec,
-    get_object_type,
-    object_types,
-)
 from mj_manipulator.core.transforms import (
     make_pose,
     pose_from_pos_quat,
@@ -55,8 +44,19 @@ from mj_manipulator.core.transforms import (
     pose_to_pos_quat,
     quat_to_matrix,
 )
+from mj_manipulator.grippers import franka, robotiq
+from mj_manipulator.grippers._robotiq_2f85_trajectory import (
+    ROBOTIQ_2F85_TRAJECTORY,
+    ROBOTIQ_2F85_TRAJECTORY_JOINTS,
+)
 from mj_manipulator.tsr.hands import ParallelJawGripper, get_hand
 from mj_manipulator.tsr.template import TSRTemplate
+from mj_manipulator.world.objects import (
+    ObjectType,
+    add_object_to_spec,
+    get_object_type,
+    object_types,
+)
 
 __all__ = [
     "CONSTANT_TOLERANCE",

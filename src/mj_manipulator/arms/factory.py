@@ -9,14 +9,14 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from mj_manipulator.model.arm import Arm
 from mj_manipulator.arms.eaik_solver import KinematicsNotDecomposableError, MuJoCoEAIKSolver
 from mj_manipulator.arms.numerical_ik import NumericalIKSolver
 from mj_manipulator.core.config import ArmConfig, KinematicLimits
+from mj_manipulator.model.arm import Arm
 
 if TYPE_CHECKING:  # pragma: no cover
-    from mj_manipulator.world.environment import Environment
     from mj_manipulator.core.protocols import Gripper, IKSolver
+    from mj_manipulator.world.environment import Environment
 
 logger = logging.getLogger(__name__)
 

@@ -7,8 +7,8 @@ import logging
 import numpy as np
 
 from mj_manipulator.bt.base import ManipulationNode, NodeError
-from mj_manipulator.planning.cartesian_path import plan_cartesian_path
 from mj_manipulator.core.transforms import make_pose, pose_inverse
+from mj_manipulator.planning.cartesian_path import plan_cartesian_path
 from mj_manipulator.tsr import TSR
 from mj_manipulator.tsr.placements import object_tsr_to_ee_tsr
 

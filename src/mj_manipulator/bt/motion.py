@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 
 from mj_manipulator.bt.base import ManipulationNode, NodeError
+from mj_manipulator.core.transforms import rotation_about, validate_pose
 from mj_manipulator.planning.cartesian_path import plan_cartesian_path, translational_waypoints
 from mj_manipulator.trajectory.trajectory import retime_path
-from mj_manipulator.core.transforms import rotation_about, validate_pose
 
 logger = logging.getLogger(__name__)
 

@@ -39,8 +39,8 @@ from typing import TYPE_CHECKING, NamedTuple
 import mujoco
 import numpy as np
 
-from mj_manipulator.core.free_joints import free_joint_of
 from mj_manipulator.collision.grasp_manager import GraspManager
+from mj_manipulator.core.free_joints import free_joint_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.model.arm import Arm
@@ -224,7 +224,7 @@ class CollisionChecker:
     def for_arm(
         cls, arm: Arm, grasp_manager: GraspManager | None = None, **kwargs
     ) -> CollisionChecker:
-        """Checker for an :class:`~mj_manipulator.model.arm.Arm` (its joints, name, grasp manager)."""
+        """Checker for an :class:`Arm` (its joints, name, grasp manager)."""
         gm = grasp_manager if grasp_manager is not None else getattr(arm, "grasp_manager", None)
         kwargs.setdefault("arm_name", arm.name)
         return cls(arm.env.model, arm.env.data, arm.config.joint_names, grasp_manager=gm, **kwargs)

@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 
 from mj_manipulator.control.cartesian import CartesianController, CartesianStepResult
-from mj_manipulator.execution.ownership import OwnerLevel
 from mj_manipulator.core.transforms import rotation_about, rotation_log, validate_pose
+from mj_manipulator.execution.ownership import OwnerLevel
 
 logger = logging.getLogger(__name__)
 

@@ -31,10 +31,10 @@ from typing import Any
 import numpy as np
 
 from mj_manipulator.control.cartesian import CartesianController, CartesianControllerConfig
-from mj_manipulator.planning.cartesian_path import local_ik
-from mj_manipulator.execution.ownership import OwnerLevel
 from mj_manipulator.control.servo import CollisionGate, SpeedRamp, arm_name_in
 from mj_manipulator.core.transforms import rotation_about, rotation_log, validate_pose
+from mj_manipulator.execution.ownership import OwnerLevel
+from mj_manipulator.planning.cartesian_path import local_ik
 
 logger = logging.getLogger(__name__)
 

@@ -21,16 +21,16 @@ from mj_manipulator.arms.franka import (
     create_franka_arm,
     fix_franka_grip_force,
 )
+from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.demos.setup_common import (
     WORKTOP_GEOM,
     TabletopRobot,
     add_worktop_table,
     scenario_pools,
 )
-from mj_manipulator.world.environment import Environment
-from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.grippers.base import stiffen_finger_contacts
 from mj_manipulator.grippers.franka import FrankaGripper
+from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_scene
 
 logger = logging.getLogger(__name__)

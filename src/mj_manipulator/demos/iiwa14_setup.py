@@ -14,19 +14,19 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.arms.iiwa14 import add_iiwa14_gravcomp, create_iiwa14_arm
+from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.demos.setup_common import (
     WORKTOP_GEOM,
     TabletopRobot,
     add_worktop_table,
     scenario_pools,
 )
-from mj_manipulator.world.environment import Environment
-from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.grippers.robotiq import (
     RobotiqGripper,
     attach_robotiq_2f85,
     fix_robotiq_grip_force,
 )
+from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_scene
 
 logger = logging.getLogger(__name__)

@@ -8,7 +8,6 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mj_manipulator.skills.robot import RobotBase
 from mj_manipulator.scenarios import (
     Scenario,
     ScenarioSpec,
@@ -19,6 +18,7 @@ from mj_manipulator.scenarios import (
     parse_scene,
     pool_sizes,
 )
+from mj_manipulator.skills.robot import RobotBase
 
 logger = logging.getLogger(__name__)
 

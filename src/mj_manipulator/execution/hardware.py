@@ -22,16 +22,16 @@ from typing import Any, Protocol, runtime_checkable
 import mujoco
 import numpy as np
 
+from mj_manipulator.core.free_joints import free_joint_bodies, write_free_joint_pose
+from mj_manipulator.core.transforms import pose_from_pos_quat
 from mj_manipulator.execution.arm_controller import SimArmController
 from mj_manipulator.execution.executor import PhysicsExecutor
-from mj_manipulator.core.free_joints import free_joint_bodies, write_free_joint_pose
 from mj_manipulator.execution.sim_context import (
     ExecutionResult,
     ExecutionStatus,
     SimContext,
     TaskGenerator,
 )
-from mj_manipulator.core.transforms import pose_from_pos_quat
 
 logger = logging.getLogger(__name__)
 

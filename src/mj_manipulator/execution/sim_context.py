@@ -25,8 +25,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mj_manipulator.execution.executor import KinematicExecutor, PhysicsExecutor
 from mj_manipulator.core.free_joints import free_qpos_adr
+from mj_manipulator.execution.executor import KinematicExecutor, PhysicsExecutor
 from mj_manipulator.execution.grasp_verifier import GraspState, GraspVerifier
 from mj_manipulator.execution.ownership import OwnerLevel, OwnershipRegistry
 

@@ -13,8 +13,8 @@ from mj_manipulator.core.config import ArmConfig
 from mj_manipulator.core.transforms import validate_pose
 
 if TYPE_CHECKING:  # pragma: no cover
-    from mj_manipulator.world.environment import Environment
     from mj_manipulator.core.protocols import Gripper, IKSolver
+    from mj_manipulator.world.environment import Environment
 
 logger = logging.getLogger(__name__)
 

@@ -1,4 +1,4 @@
-"""Planning for an :class:`~mj_manipulator.model.arm.Arm`: fork, grasp-aware checker, IK, certificate.
+"""Planning for an :class:`~mj_manipulator.model.arm.Arm`: fork, checker, IK, certificate.
 
 Each arm gets one :class:`ArmPlanningContext`, created on first use. It owns a fork of the
 arm's environment (``env.fork(share_model=True)``: its own MjData, the parent's model read
@@ -51,8 +51,8 @@ class ArmPlanningContext:
         self._make_fork()
 
     def _make_fork(self) -> None:
-        from mj_manipulator.model.arm import Arm
         from mj_manipulator.collision.checker import CollisionChecker
+        from mj_manipulator.model.arm import Arm
 
         arm = self.arm
         self.fork = _fork(arm.env)

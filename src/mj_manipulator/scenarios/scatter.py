@@ -20,11 +20,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mj_manipulator.world.objects import get_object_type
+from mj_manipulator.core.transforms import make_pose, rotation_about
 from mj_manipulator.scenarios.errors import ScatterError
 from mj_manipulator.scenarios.footprint import Footprint, footprint_of_type
 from mj_manipulator.scenarios.worktop import WorktopPose
-from mj_manipulator.core.transforms import make_pose, rotation_about
+from mj_manipulator.world.objects import get_object_type
 
 logger = logging.getLogger(__name__)
 

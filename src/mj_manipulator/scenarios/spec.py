@@ -22,10 +22,10 @@ from types import MappingProxyType
 
 import numpy as np
 
-from mj_manipulator.world.objects import get_object_type, object_types
+from mj_manipulator.core.transforms import validate_pose
 from mj_manipulator.scenarios.errors import ScenarioSpecError
 from mj_manipulator.scenarios.worktop import WorktopPose
-from mj_manipulator.core.transforms import validate_pose
+from mj_manipulator.world.objects import get_object_type, object_types
 
 SCENE_KEYS: tuple[str, ...] = ("objects", "fixtures", "spawn_count", "seed")
 """The keys a ``scene`` dict may have."""

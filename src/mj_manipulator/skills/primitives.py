@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mj_manipulator.planning.cartesian_path import plan_cartesian_path, translational_waypoints
 from mj_manipulator.core.transforms import make_pose, pose_inverse
+from mj_manipulator.planning.cartesian_path import plan_cartesian_path, translational_waypoints
 from mj_manipulator.tsr.placements import object_tsr_to_ee_tsr
 
 if TYPE_CHECKING:  # pragma: no cover

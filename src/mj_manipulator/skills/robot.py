@@ -14,16 +14,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mj_manipulator.skills import primitives
 from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.skills import primitives
 from mj_manipulator.skills.grasp_sources import CatalogGraspSource, Surface
 from mj_manipulator.skills.primitives import PrimitiveConfig, PrimitiveResult
 
 if TYPE_CHECKING:  # pragma: no cover
-    from mj_manipulator.model.arm import Arm
-    from mj_manipulator.world.environment import Environment
     from mj_manipulator.collision.grasp_manager import GraspManager
+    from mj_manipulator.model.arm import Arm
     from mj_manipulator.scenarios import WorktopPose
+    from mj_manipulator.world.environment import Environment
 
 logger = logging.getLogger(__name__)
 

@@ -26,17 +26,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mj_manipulator.world.objects import (
-    ObjectType,
-    add_object_to_spec,
-    get_object_type,
-    object_types,
-)
 from mj_manipulator.core.transforms import (
     pose_from_pos_quat,
     pose_inverse,
     pose_to_pos_quat,
     validate_pose,
+)
+from mj_manipulator.world.objects import (
+    ObjectType,
+    add_object_to_spec,
+    get_object_type,
+    object_types,
 )
 
 logger = logging.getLogger(__name__)

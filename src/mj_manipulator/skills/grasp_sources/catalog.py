@@ -20,9 +20,9 @@ from mj_manipulator.tsr.hands import get_hand
 from mj_manipulator.tsr.placements import RestingPose, drop_zone, stable_placements
 
 if TYPE_CHECKING:  # pragma: no cover
+    from mj_manipulator.tsr.template import TSRTemplate
     from mj_manipulator.world.environment import Environment
     from mj_manipulator.world.objects import ObjectType
-    from mj_manipulator.tsr.template import TSRTemplate
 
 logger = logging.getLogger(__name__)
 

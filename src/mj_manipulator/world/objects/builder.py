@@ -13,9 +13,9 @@ from typing import Literal
 import mujoco
 import numpy as np
 
+from mj_manipulator.core.transforms import pose_to_pos_quat, validate_pose
 from mj_manipulator.world.objects.catalog import get_object_type
 from mj_manipulator.world.objects.types import ObjectType
-from mj_manipulator.core.transforms import pose_to_pos_quat, validate_pose
 
 Mount = Literal["free", "mocap"]
 MOUNTS: tuple[str, ...] = ("free", "mocap")

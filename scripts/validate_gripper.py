@@ -10,7 +10,8 @@ Prints one report per gripper (see ``mj_manipulator.apps.gripper_validation``) e
 
 To check a new gripper, add a ``GripperSetup`` (spec loader, mount body, grasp-site pose, hand
 type, pad bodies, open joint positions) to the registry in
-``mj_manipulator.apps.gripper_validation`` and run this script with its name, or pass your own setup to ``validate_gripper`` from Python.
+``mj_manipulator.apps.gripper_validation`` and run this script with its name, or pass your
+own setup to ``validate_gripper`` from Python.
 The trial options (``--move-site``, ``--finger-length``, ``--max-aperture``) try a suggested fix
 before you edit any code.
 """

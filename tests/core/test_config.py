@@ -19,11 +19,11 @@ def test_kinematic_limits_are_float_vectors():
 @pytest.mark.parametrize(
     ("velocity", "acceleration", "match"),
     [
-        ([1, 2], [1, 2, 3], "acceleration must have length 2"),
+        ([1, 2], [1, 2, 3], r"acceleration must have shape \(2,\)"),
         ([1, 0], [1, 1], "velocity limits must be > 0"),
         ([1, 1], [1, -1], "acceleration limits must be > 0"),
-        ([1, np.nan], [1, 1], "velocity must be finite"),
-        ([[1, 1]], [1, 1], "velocity must be a 1-D array"),
+        ([1, np.nan], [1, 1], "velocity contains NaN or inf"),
+        ([[1, 1]], [1, 1], r"velocity must have shape \(N,\)"),
     ],
 )
 def test_kinematic_limits_reject_bad_values(velocity, acceleration, match):
@@ -75,7 +75,7 @@ def test_arm_config_validates_consistency():
             ee_site="s",
             ft_force_sensor="f",
         )
-    with pytest.raises(ValueError, match="home must have length 3"):
+    with pytest.raises(ValueError, match=r"home must have shape \(3,\)"):
         ArmConfig(
             name="a",
             joint_names=["1", "2", "3"],

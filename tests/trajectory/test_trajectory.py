@@ -380,7 +380,7 @@ def test_concatenate_joins_trajectories_that_meet():
         ({"path": np.zeros(7)}, ValueError, "path must be a 2-D"),
         ({"path": np.zeros((3, 6))}, ValueError, r"shape \(N >= 1, 7\)"),
         ({"path": np.zeros((0, 7))}, ValueError, "path must have shape"),
-        ({"path": np.full((3, 7), np.nan)}, ValueError, "finite"),
+        ({"path": np.full((3, 7), np.nan)}, ValueError, "NaN or inf"),
         ({"control_dt": 0.0}, ValueError, "control_dt"),
         ({"control_dt": -0.008}, ValueError, "control_dt"),
         ({"control_dt": float("nan")}, ValueError, "control_dt"),
@@ -412,7 +412,7 @@ def test_bad_retiming_input_raises_naming_the_argument(kwargs, error, match):
         ({"positions": np.zeros((2, 2))}, r"positions must have shape \(3, dof\)"),
         ({"velocities": np.zeros((3, 3))}, "velocities must have the shape"),
         ({"accelerations": np.zeros(3)}, "accelerations must be a 2-D"),
-        ({"positions": np.full((3, 2), np.inf)}, "positions must be finite"),
+        ({"positions": np.full((3, 2), np.inf)}, "positions contains NaN or inf"),
         ({"joint_names": ["only_one"]}, "joint_names must have 2"),
     ],
 )

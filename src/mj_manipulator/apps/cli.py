@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import sys
 import time
@@ -11,26 +10,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from mj_manipulator.apps.robots import ROBOTS, build_robot, robot_names
+
 logger = logging.getLogger(__name__)
 
-#: Bundled robots: CLI name -> (display name, setup module, builder function).
-_ROBOTS: dict[str, tuple[str, str, str]] = {
-    "franka": ("Franka", "mj_manipulator.demos.franka_setup", "build_franka_robot"),
-    "iiwa14": ("iiwa14", "mj_manipulator.demos.iiwa14_setup", "build_iiwa14_robot"),
-}
+__all__ = ["build_robot", "main", "make_parser", "robot_names", "run_scenario"]
 
-
-def robot_names() -> list[str]:
-    """Names accepted by ``--robot``."""
-    return sorted(_ROBOTS)
-
-
-def build_robot(name: str, scenario: Any = None, *, seed: int | None = None) -> Any:
-    """Build a bundled robot by CLI name, with pools sized for ``scenario``."""
-    if name not in _ROBOTS:
-        raise ValueError(f"unknown robot {name!r}; robots: {', '.join(robot_names())}")
-    _, module, builder = _ROBOTS[name]
-    return getattr(importlib.import_module(module), builder)(scenario, seed=seed)
+#: Bundled robots by CLI name (see :mod:`mj_manipulator.apps.robots`).
+_ROBOTS = ROBOTS
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -174,6 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.report:
         print("error: --report needs --run", file=sys.stderr)
         return 2
+
     from mj_manipulator.apps.console import run_console
 
     try:

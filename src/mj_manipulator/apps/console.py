@@ -69,7 +69,7 @@ def build_namespace(robot: Any, ctx: Any, scenario: Any) -> dict[str, Any]:
 
 def run_console(args: argparse.Namespace) -> int:
     """Build the robot, start the background loop and open IPython (or a plain REPL)."""
-    from mj_manipulator.apps.cli import build_robot
+    from mj_manipulator.apps.robots import build_robot
     from mj_manipulator.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario) if args.scenario else None

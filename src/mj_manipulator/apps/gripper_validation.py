@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from mj_manipulator.core.mujoco_model import rigidly_attached, subtree_bodies
 from mj_manipulator.core.transforms import (
     make_pose,
     pose_from_pos_quat,
@@ -263,26 +264,6 @@ def _is_collision_geom(model: mujoco.MjModel, geom: int) -> bool:
     return bool(model.geom_contype[geom] or model.geom_conaffinity[geom])
 
 
-def _subtree_bodies(model: mujoco.MjModel, root: int) -> list[int]:
-    bodies = []
-    for b in range(model.nbody):
-        p = b
-        while p > 0 and p != root:
-            p = int(model.body_parentid[p])
-        if p == root:
-            bodies.append(b)
-    return bodies
-
-
-def _rigidly_fixed(model: mujoco.MjModel, body: int, root: int) -> bool:
-    """True when no joint lies between ``body`` and ``root`` (``body`` in ``root``'s subtree)."""
-    while body != root:
-        if model.body_jntnum[body] > 0:
-            return False
-        body = int(model.body_parentid[body])
-    return True
-
-
 @dataclass(frozen=True)
 class GraspContact:
     """One gripper geom penetrating the object at a sampled grasp."""
@@ -350,7 +331,7 @@ class BareGripperScene:
                 raise ValueError(f"open_qpos: no joint named {joint!r} in the gripper model")
             self.data.qpos[model.jnt_qposadr[jid]] = float(value)
 
-        gripper_bodies = _subtree_bodies(model, self.mount_id)
+        gripper_bodies = subtree_bodies(model, self.mount_id)
         geoms = [g for g in range(model.ngeom) if _is_collision_geom(model, g)]
         in_gripper = set(gripper_bodies)
         self.gripper_geoms = np.array([g for g in geoms if model.geom_bodyid[g] in in_gripper])
@@ -358,7 +339,7 @@ class BareGripperScene:
             [
                 g
                 for g in self.gripper_geoms
-                if _rigidly_fixed(model, int(model.geom_bodyid[g]), self.mount_id)
+                if rigidly_attached(model, int(model.geom_bodyid[g]), self.mount_id)
             ],
             dtype=int,
         )

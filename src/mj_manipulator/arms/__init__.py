@@ -1,4 +1,11 @@
-"""Robot arm factories and inverse kinematics (analytic EAIK and numerical fallback)."""
+"""Arms: the per-robot factories and the inverse-kinematics solvers they inject.
+
+``create_ur5e_arm``, ``create_franka_arm`` and ``create_iiwa14_arm`` (and the Gen3 / xArm 7
+factories) build a generic ``Arm`` from a robot description: joint names, limits, home, EE
+site. ``MuJoCoEAIKSolver`` extracts the joint axes from the MuJoCo model and solves IK in
+closed form (6-DOF directly, 7-DOF by locking and sweeping one joint);
+``NumericalIKSolver`` covers arms whose kinematics do not decompose.
+"""
 
 from mj_manipulator.arms.eaik_solver import (
     KinematicsNotDecomposableError,

@@ -16,8 +16,8 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.arms.factory import ArmDescription, arm_factory
+from mj_manipulator.core.mujoco_model import add_subtree_gravcomp
 from mj_manipulator.grippers.franka import FRANKA_HAND_BODY, FRANKA_PALM_OFFSET_FROM_HAND
-from mj_manipulator.model.arm import add_subtree_gravcomp
 
 if TYPE_CHECKING:  # pragma: no cover
     pass

@@ -16,13 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from mj_manipulator.core.transforms import skew
+
 _C1 = np.array([1, 2, 0])
 _C2 = np.array([2, 0, 1])
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    """3x3 cross-product matrix of a 3-vector."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class PoEChain:
@@ -50,7 +47,7 @@ class PoEChain:
         m0 = np.zeros((n, 4, 4))
         mcs = np.zeros((n, 2, 4, 4))
         for i in range(n):
-            K = _skew(H[i])
+            K = skew(H[i])
             K2 = K @ K
             base = np.eye(3) + K2
             m0[i, :3, :3] = base

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.arms.factory import ArmDescription, arm_factory
-from mj_manipulator.model.arm import add_subtree_gravcomp
+from mj_manipulator.core.mujoco_model import add_subtree_gravcomp
 
 if TYPE_CHECKING:  # pragma: no cover
     pass

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from mj_manipulator.bt.base import ManipulationNode, NodeError
-from mj_manipulator.core.transforms import rotation_about, validate_pose
+from mj_manipulator.core.transforms import rotation_from_vector, validate_pose
 from mj_manipulator.planning.cartesian_path import plan_cartesian_path, translational_waypoints
 from mj_manipulator.trajectory.trajectory import retime_path
 
@@ -79,7 +79,7 @@ def _end_pose(T_start: np.ndarray, direction, twist, distance: float, frame: str
     angle = float(np.linalg.norm(dtheta))
     if angle >= np.pi:
         raise NodeError(f"twist rotates {angle:.2f} rad; split moves of pi or more")
-    R = rotation_about(dtheta, angle) if angle > 1e-12 else np.eye(3)
+    R = rotation_from_vector(dtheta)
     T_end = T_start.copy()
     if frame == "hand":
         T_end[:3, 3] += T_start[:3, :3] @ dp

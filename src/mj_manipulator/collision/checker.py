@@ -41,9 +41,10 @@ import numpy as np
 
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.core.free_joints import free_joint_of
+from mj_manipulator.core.mujoco_model import display_name, subtree_mask
 
 if TYPE_CHECKING:  # pragma: no cover
-    from mj_manipulator.model.arm import Arm
+    from mj_manipulator.core.protocols import ArmLike
 
 logger = logging.getLogger(__name__)
 
@@ -122,23 +123,6 @@ def _threshold_table(tolerance: float) -> np.ndarray:
             elif k is ContactKind.HELD_ENVIRONMENT:
                 table[i, j] = -tolerance
     return table
-
-
-def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, idx: int, prefix: str) -> str:
-    name = mujoco.mj_id2name(model, obj, idx)
-    return name if name else f"{prefix}{idx}"
-
-
-def _subtree(model: mujoco.MjModel, root: int, *, include_root: bool = True) -> np.ndarray:
-    """Boolean body mask of ``root`` and its descendants (parents precede children)."""
-    mask = np.zeros(model.nbody, dtype=bool)
-    mask[root] = True
-    for b in range(root + 1, model.nbody):
-        if mask[model.body_parentid[b]]:
-            mask[b] = True
-    if not include_root:
-        mask[root] = False
-    return mask
 
 
 @dataclass(frozen=True)
@@ -222,7 +206,7 @@ class CollisionChecker:
     # ------------------------------------------------------------------ construction
     @classmethod
     def for_arm(
-        cls, arm: Arm, grasp_manager: GraspManager | None = None, **kwargs
+        cls, arm: ArmLike, grasp_manager: GraspManager | None = None, **kwargs
     ) -> CollisionChecker:
         """Checker for an :class:`Arm` (its joints, name, grasp manager)."""
         gm = grasp_manager if grasp_manager is not None else getattr(arm, "grasp_manager", None)
@@ -243,9 +227,9 @@ class CollisionChecker:
         model = self.model
         first_body = int(model.jnt_bodyid[self._joint_ids[0]])
         last_body = int(model.jnt_bodyid[self._joint_ids[-1]])
-        robot = _subtree(model, first_body)
+        robot = subtree_mask(model, first_body)
         if gripper_bodies is None:
-            gripper = _subtree(model, last_body, include_root=False)
+            gripper = subtree_mask(model, last_body, include_roots=False)
         else:
             gripper = np.zeros(model.nbody, dtype=bool)
             for name in gripper_bodies:
@@ -351,7 +335,7 @@ class CollisionChecker:
         self._held = [] if gm is None else self._collect_held(gm)
         group = self._static_group.copy()
         for h in self._held:
-            group[_subtree(self.model, h.body_id)[self.model.geom_bodyid]] = HELD
+            group[subtree_mask(self.model, h.body_id)[self.model.geom_bodyid]] = HELD
         self._geom_group = group
         self._pair_threshold = self._flat_pair_table(group)
         self._pairs_cache = None
@@ -506,10 +490,10 @@ class CollisionChecker:
                 continue
             out.append(
                 ContactInfo(
-                    geom1=_name(m, mujoco.mjtObj.mjOBJ_GEOM, g1, "geom"),
-                    geom2=_name(m, mujoco.mjtObj.mjOBJ_GEOM, g2, "geom"),
-                    body1=_name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g1]), "body"),
-                    body2=_name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g2]), "body"),
+                    geom1=display_name(m, mujoco.mjtObj.mjOBJ_GEOM, g1, "geom"),
+                    geom2=display_name(m, mujoco.mjtObj.mjOBJ_GEOM, g2, "geom"),
+                    body1=display_name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g1]), "body"),
+                    body2=display_name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g2]), "body"),
                     geom1_id=g1,
                     geom2_id=g2,
                     penetration=float(-c.dist),
@@ -550,7 +534,7 @@ class CollisionChecker:
         m = self.model
         seg = self._body_segment[m.geom_bodyid].copy()
         for h in self._held:
-            geoms = _subtree(m, h.body_id)[m.geom_bodyid]
+            geoms = subtree_mask(m, h.body_id)[m.geom_bodyid]
             seg[geoms] = self._body_segment[h.carrier_body_id]
         return seg
 

@@ -30,7 +30,8 @@ from mj_manipulator.control.cartesian_qp import (
     ProjectedGradientSettings,
     make_box_qp_solver,
 )
-from mj_manipulator.core.transforms import rotation_log, validate_pose
+from mj_manipulator.core import validation as check
+from mj_manipulator.core.transforms import rotation_log, skew, validate_pose
 
 if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.model.arm import Arm
@@ -152,32 +153,12 @@ class CartesianMoveResult:
 Executor = Callable[[np.ndarray, np.ndarray], Any]
 
 
-def _validate_twist(twist, name: str = "twist") -> np.ndarray:
-    if isinstance(twist, (str, bytes)) or twist is None:
-        raise TypeError(f"{name} must be an array of 6 numbers [vx, vy, vz, wx, wy, wz]")
-    v = np.asarray(twist, dtype=float)
-    if v.shape != (6,):
-        raise ValueError(f"{name} must have shape (6,) [linear; angular], got {v.shape}")
-    if not np.isfinite(v).all():
-        raise ValueError(f"{name} contains NaN or inf: {v}")
-    return v
-
-
 def _as_index(indices) -> np.ndarray | slice:
     """A slice when ``indices`` are consecutive (cheaper to apply), else an int array."""
     idx = np.asarray(indices, dtype=int)
     if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
         return slice(int(idx[0]), int(idx[0]) + idx.size)
     return idx
-
-
-def _validate_positive(value, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value}")
-    return value
 
 
 def _validate_frame(frame) -> str:
@@ -191,10 +172,6 @@ def _steps_within(duration: float, dt: float) -> int:
     return max(1, math.floor(duration / dt + 1e-9))
 
 
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
 def _twist_motion(
     start_pos: np.ndarray, start_rot: np.ndarray, twist: np.ndarray, frame: str, t: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -204,7 +181,7 @@ def _twist_motion(
     world axis. Hand frame: the body twist's screw motion ``T0 · exp(t [v; ω]^)``.
     """
     lin, ang = twist[:3] * t, twist[3:] * t
-    K = _skew(ang)
+    K = skew(ang)
     theta = float(np.linalg.norm(ang))
     if theta < 1e-6:  # Taylor expansions of the Rodrigues and SE(3) coefficients
         a, b, c = 1.0 - theta**2 / 6.0, 0.5 - theta**2 / 24.0, 1.0 / 6.0 - theta**2 / 120.0
@@ -378,7 +355,7 @@ class CartesianController:
 
     def velocity_bounds(self, dt: float, q=None) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) joint-velocity box the QP uses at ``q`` (default: live) for ``dt``."""
-        dt = _validate_positive(dt, "dt")
+        dt = check.positive(dt, "dt")
         q = self._resolve_q(q)
         box, _, _ = self._bounds(q, dt)
         return -box[1], box[0].copy()
@@ -391,8 +368,8 @@ class CartesianController:
         linear part is the velocity of the EE point either way. Nothing is applied to the
         robot; send ``result.q_next`` / ``result.qd`` to it yourself.
         """
-        v = _validate_twist(twist)
-        dt = _validate_positive(dt, "dt")
+        v = check.twist(twist)
+        dt = check.positive(dt, "dt")
         frame = _validate_frame(frame)
         q = self._resolve_q(q)
         self._update_kinematics(q)
@@ -489,12 +466,12 @@ class CartesianController:
         first step and after every applied step. Gives up (``NO_PROGRESS``) when progress
         stays below ``stall_fraction`` of the commanded step for ``stall_steps`` steps.
         """
-        v = _validate_twist(twist)
-        dt = _validate_positive(dt, "dt")
+        v = check.twist(twist)
+        dt = check.positive(dt, "dt")
         frame = _validate_frame(frame)
-        max_duration = _validate_positive(max_duration, "max_duration")
+        max_duration = check.positive(max_duration, "max_duration")
         if max_distance is not None:
-            max_distance = _validate_positive(max_distance, "max_distance")
+            max_distance = check.positive(max_distance, "max_distance")
         linear_speed = float(np.linalg.norm(v[:3]))
         angular_speed = float(np.linalg.norm(v[3:]))
         if linear_speed == 0.0 and angular_speed == 0.0:
@@ -622,13 +599,13 @@ class CartesianController:
         is within ``tolerance_pos`` metres and ``tolerance_rot`` radians of the target.
         """
         T_target = validate_pose(target_pose, "target_pose")
-        dt = _validate_positive(dt, "dt")
-        speed = _validate_positive(speed, "speed")
-        angular_speed = _validate_positive(angular_speed, "angular_speed")
-        tolerance_pos = _validate_positive(tolerance_pos, "tolerance_pos")
-        tolerance_rot = _validate_positive(tolerance_rot, "tolerance_rot")
-        timeout = _validate_positive(timeout, "timeout")
-        gain = self.config.servo_gain if gain is None else _validate_positive(gain, "gain")
+        dt = check.positive(dt, "dt")
+        speed = check.positive(speed, "speed")
+        angular_speed = check.positive(angular_speed, "angular_speed")
+        tolerance_pos = check.positive(tolerance_pos, "tolerance_pos")
+        tolerance_rot = check.positive(tolerance_rot, "tolerance_rot")
+        timeout = check.positive(timeout, "timeout")
+        gain = self.config.servo_gain if gain is None else check.positive(gain, "gain")
         gain = min(gain, 1.0 / dt)
         apply = self._resolve_executor(executor)
         max_steps = _steps_within(timeout, dt)

@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from mj_manipulator.control.cartesian import CartesianController, CartesianStepResult
-from mj_manipulator.core.transforms import rotation_about, rotation_log, validate_pose
+from mj_manipulator.core import validation as check
+from mj_manipulator.core.transforms import rotation_from_vector, rotation_log, validate_pose
 from mj_manipulator.execution.ownership import OwnerLevel
 
 logger = logging.getLogger(__name__)
@@ -52,15 +53,6 @@ class WrenchUnavailableError(RuntimeError):
 
 
 # ---------------------------------------------------------------------------- configuration
-def _check_positive(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value}")
-    return value
-
-
 @dataclass
 class SpeedProfile:
     """Cartesian speed caps (m/s, rad/s) and the ramp to reach them (m/s², rad/s² and jerk)."""
@@ -81,7 +73,7 @@ class SpeedProfile:
             "linear_jerk",
             "angular_jerk",
         ):
-            setattr(self, name, _check_positive(getattr(self, name), name))
+            setattr(self, name, check.positive(getattr(self, name), name))
 
 
 class SpeedRamp:
@@ -94,8 +86,8 @@ class SpeedRamp:
     """
 
     def __init__(self, accel: float, jerk: float) -> None:
-        self.accel = _check_positive(accel, "accel")
-        self.jerk = _check_positive(jerk, "jerk")
+        self.accel = check.positive(accel, "accel")
+        self.jerk = check.positive(jerk, "jerk")
         self.speed = 0.0
         self._acc = 0.0
 
@@ -146,7 +138,7 @@ class ForceThresholds:
         for name in ("force", "torque"):
             value = getattr(self, name)
             if value is not None:
-                setattr(self, name, _check_positive(value, name))
+                setattr(self, name, check.positive(value, name))
         self._force_axes = _axis_limits(self.force_axes, "force_axes")
         self._torque_axes = _axis_limits(self.torque_axes, "torque_axes")
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 1:
@@ -227,22 +219,6 @@ def arm_name_in(ctx: Any, arm: Any) -> str:
             return arm.name
         raise ValueError(f"arm {getattr(arm, 'name', arm)!r} is not one of ctx.arms {list(arms)}")
     return arm.name
-
-
-def _validate_twist(twist: Any) -> np.ndarray:
-    if isinstance(twist, (str, bytes)) or twist is None:
-        raise TypeError("twist must be an array of 6 numbers [vx, vy, vz, wx, wy, wz]")
-    v = np.asarray(twist, dtype=float)
-    if v.shape != (6,):
-        raise ValueError(f"twist must have shape (6,) [linear; angular], got {v.shape}")
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"twist contains NaN or inf: {v}")
-    return v
-
-
-def _rotation_from_vector(w: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(w))
-    return np.eye(3) if angle < 1e-12 else rotation_about(w / angle, angle)
 
 
 class CollisionGate:
@@ -494,10 +470,10 @@ def servo_to_pose(
     """
     T_goal = validate_pose(target_pose, "target_pose")
     speed = SpeedProfile() if speed is None else speed
-    tolerance_pos = _check_positive(tolerance_pos, "tolerance_pos")
-    tolerance_rot = _check_positive(tolerance_rot, "tolerance_rot")
-    timeout = _check_positive(timeout, "timeout")
-    gain = _check_positive(gain, "gain")
+    tolerance_pos = check.positive(tolerance_pos, "tolerance_pos")
+    tolerance_rot = check.positive(tolerance_rot, "tolerance_rot")
+    timeout = check.positive(timeout, "timeout")
+    gain = check.positive(gain, "gain")
     loop = _ServoLoop(
         arm,
         ctx,
@@ -597,7 +573,7 @@ class _Line:
         """Reference pose after ``s`` metres along the line."""
         T = np.eye(4)
         T[:3, 3] = self.T0[:3, 3] + self.direction * s
-        T[:3, :3] = _rotation_from_vector(self.rate * s) @ self.T0[:3, :3]
+        T[:3, :3] = rotation_from_vector(self.rate * s) @ self.T0[:3, :3]
         return T
 
 
@@ -712,9 +688,9 @@ def ft_guarded_move(
     wrench can be read (kinematic simulation, an arm without an F/T sensor) unless
     ``wrench_fn`` supplies one.
     """
-    v = _validate_twist(twist)
-    max_distance = _check_positive(max_distance, "max_distance")
-    timeout = _check_positive(timeout, "timeout")
+    v = check.twist(twist)
+    max_distance = check.positive(max_distance, "max_distance")
+    timeout = check.positive(timeout, "timeout")
     thresholds = ForceThresholds() if thresholds is None else thresholds
     speed = SpeedProfile() if speed is None else speed
     loop = _ServoLoop(
@@ -757,9 +733,9 @@ def safe_retract(
     wrench beyond ``thresholds`` (``FORCE_LIMIT``) or on ``TIMEOUT``; ``distance`` reports
     how far it got and ``message`` says why it stopped.
     """
-    v = _validate_twist(twist)
-    max_distance = _check_positive(max_distance, "max_distance")
-    timeout = _check_positive(timeout, "timeout")
+    v = check.twist(twist)
+    max_distance = check.positive(max_distance, "max_distance")
+    timeout = check.positive(timeout, "timeout")
     speed = SpeedProfile() if speed is None else speed
     loop = _ServoLoop(
         arm,

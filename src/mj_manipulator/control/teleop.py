@@ -32,7 +32,8 @@ import numpy as np
 
 from mj_manipulator.control.cartesian import CartesianController, CartesianControllerConfig
 from mj_manipulator.control.servo import CollisionGate, SpeedRamp, arm_name_in
-from mj_manipulator.core.transforms import rotation_about, rotation_log, validate_pose
+from mj_manipulator.core import validation as check
+from mj_manipulator.core.transforms import rotation_from_vector, rotation_log, validate_pose
 from mj_manipulator.execution.ownership import OwnerLevel
 from mj_manipulator.planning.cartesian_path import local_ik
 
@@ -178,17 +179,6 @@ class _Inputs:
     twist_frame: str = "world"
     twist_time: float = 0.0
     gripper_request: bool | None = None
-
-
-def _validate_twist(twist: Any) -> np.ndarray:
-    if isinstance(twist, (str, bytes)) or twist is None:
-        raise TypeError("twist must be an array of 6 numbers [vx, vy, vz, wx, wy, wz]")
-    v = np.array(twist, dtype=float)
-    if v.shape != (6,):
-        raise ValueError(f"twist must have shape (6,) [linear; angular], got {v.shape}")
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"twist contains NaN or inf: {v}")
-    return v
 
 
 class _TwistShaper:
@@ -391,7 +381,7 @@ class TeleopController:
 
         The twist must be renewed within ``config.twist_timeout`` seconds or motion stops.
         """
-        v = _validate_twist(twist)
+        v = check.twist(twist).copy()
         if frame not in ("world", "hand"):
             raise ValueError(f"frame must be 'world' or 'hand', got {frame!r}")
         now = self._clock()
@@ -613,10 +603,7 @@ class TeleopController:
         """Move the reference pose by the commanded world twist over ``dt``."""
         ref = self._ref
         ref[:3, 3] += twist[:3] * dt
-        w = twist[3:] * dt
-        angle = float(np.linalg.norm(w))
-        if angle > 0.0:
-            ref[:3, :3] = rotation_about(w / angle, angle) @ ref[:3, :3]
+        ref[:3, :3] = rotation_from_vector(twist[3:] * dt) @ ref[:3, :3]
 
     def _cap_cartesian_speed(
         self, qd: np.ndarray, dt: float, lin_cap: float, ang_cap: float

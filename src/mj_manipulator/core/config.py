@@ -6,17 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
-def _as_vector(value, name: str, size: int | None = None) -> np.ndarray:
-    """Return ``value`` as a finite 1-D float array, raising a ValueError naming ``name``."""
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim != 1:
-        raise ValueError(f"{name} must be a 1-D array, got shape {arr.shape}")
-    if size is not None and arr.shape[0] != size:
-        raise ValueError(f"{name} must have length {size}, got {arr.shape[0]}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr}")
-    return arr
+from mj_manipulator.core.validation import vector
 
 
 @dataclass
@@ -27,8 +17,8 @@ class KinematicLimits:
     acceleration: np.ndarray
 
     def __post_init__(self) -> None:
-        self.velocity = _as_vector(self.velocity, "velocity")
-        self.acceleration = _as_vector(self.acceleration, "acceleration", self.velocity.shape[0])
+        self.velocity = vector(self.velocity, "velocity")
+        self.acceleration = vector(self.acceleration, "acceleration", self.velocity.shape[0])
         if np.any(self.velocity <= 0):
             raise ValueError(f"velocity limits must be > 0, got {self.velocity}")
         if np.any(self.acceleration <= 0):
@@ -149,7 +139,7 @@ class ArmConfig:
                 raise ValueError(f"tcp_offset must be a 4x4 transform, got shape {T.shape}")
             self.tcp_offset = T
         if self.home is not None:
-            self.home = _as_vector(self.home, "home", len(self.joint_names))
+            self.home = vector(self.home, "home", len(self.joint_names))
         if (self.ft_force_sensor is None) != (self.ft_torque_sensor is None):
             raise ValueError("ft_force_sensor and ft_torque_sensor must be given together")
 

@@ -97,12 +97,24 @@ def pose_to_pos_quat(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return T[:3, 3].copy(), matrix_to_quat(T[:3, :3])
 
 
+def skew(v: np.ndarray) -> np.ndarray:
+    """3x3 cross-product matrix of a 3-vector: ``skew(a) @ b == cross(a, b)``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
 def rotation_about(axis, angle: float) -> np.ndarray:
     """3x3 rotation of ``angle`` radians about ``axis`` (normalised first)."""
     a = np.asarray(axis, dtype=float).reshape(3)
-    a = a / np.linalg.norm(a)
-    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * (K @ K)
+    quat = np.empty(4)
+    mujoco.mju_axisAngle2Quat(quat, a / np.linalg.norm(a), float(angle))
+    return quat_to_matrix(quat)
+
+
+def rotation_from_vector(rotvec) -> np.ndarray:
+    """3x3 rotation of a rotation vector (axis times angle in radians); inverse of rotation_log."""
+    w = np.asarray(rotvec, dtype=float).reshape(3)
+    angle = float(np.linalg.norm(w))
+    return np.eye(3) if angle < 1e-12 else rotation_about(w / angle, angle)
 
 
 def rotation_log(R: np.ndarray) -> np.ndarray:

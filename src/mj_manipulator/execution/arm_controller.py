@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import mujoco
 import numpy as np
 
+from mj_manipulator.core.results import ExecutionResult, ExecutionStatus
 from mj_manipulator.execution.ownership import OwnerLevel
-from mj_manipulator.execution.sim_context import ExecutionResult, ExecutionStatus, TaskGenerator
-
-if TYPE_CHECKING:  # pragma: no cover
-    from mj_manipulator.execution.sim_context import SimContext
+from mj_manipulator.execution.tasks import TaskGenerator, TaskRunner
 
 logger = logging.getLogger(__name__)
 
@@ -33,7 +31,7 @@ class GripperActionConfig:
 class SimArmController:
     """``ctx.arm(name)``: grasp and release for one arm's gripper, in physics or kinematics."""
 
-    def __init__(self, ctx: SimContext, name: str, config: GripperActionConfig | None = None):
+    def __init__(self, ctx: TaskRunner, name: str, config: GripperActionConfig | None = None):
         self.ctx = ctx
         self.name = name
         self.config = config or GripperActionConfig()

@@ -10,7 +10,6 @@ simulation keeps running between commands, and calls from other threads are subm
 from __future__ import annotations
 
 import contextlib
-import enum
 import itertools
 import logging
 import os
@@ -18,7 +17,7 @@ import queue
 import sys
 import threading
 import time
-from collections.abc import Callable, Generator, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,74 +25,13 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.core.free_joints import free_qpos_adr
+from mj_manipulator.core.results import ExecutionResult, ExecutionStatus
 from mj_manipulator.execution.executor import KinematicExecutor, PhysicsExecutor
 from mj_manipulator.execution.grasp_verifier import GraspState, GraspVerifier
 from mj_manipulator.execution.ownership import OwnerLevel, OwnershipRegistry
+from mj_manipulator.execution.tasks import TaskGenerator, TaskHandle
 
 logger = logging.getLogger(__name__)
-
-TaskGenerator = Generator[None, None, Any]
-
-
-class ExecutionStatus(enum.Enum):
-    """How a task ended."""
-
-    SUCCEEDED = "succeeded"
-    ABORTED = "aborted"
-    PREEMPTED = "preempted"
-    ESTOPPED = "estopped"
-    FAILED = "failed"
-    REFUSED = "refused"
-
-
-@dataclass
-class ExecutionResult:
-    """Outcome of running a trajectory, plan or gripper action."""
-
-    status: ExecutionStatus
-    message: str = ""
-    ticks: int = 0
-    value: Any = None
-
-    @property
-    def success(self) -> bool:
-        """True when the task ran to completion."""
-        return self.status is ExecutionStatus.SUCCEEDED
-
-    def __bool__(self) -> bool:
-        return self.success
-
-
-class TaskHandle:
-    """A submitted task: wait for it, cancel it, read its result."""
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-        self._done = threading.Event()
-        self._result: ExecutionResult | None = None
-        self._cancel_reason: tuple[ExecutionStatus, str] | None = None
-
-    def cancel(self, status: ExecutionStatus = ExecutionStatus.ABORTED, message: str = "") -> None:
-        """Ask the loop to stop this task at its next tick."""
-        if self._cancel_reason is None:
-            self._cancel_reason = (status, message or f"{self.name} cancelled")
-
-    @property
-    def done(self) -> bool:
-        """True once the task has finished."""
-        return self._done.is_set()
-
-    def wait(self, timeout: float | None = None) -> ExecutionResult:
-        """Block until the task finishes and return its result."""
-        if not self._done.wait(timeout):
-            raise TimeoutError(f"task {self.name!r} did not finish within {timeout} s")
-        assert self._result is not None
-        return self._result
-
-    def _finish(self, result: ExecutionResult) -> None:
-        if not self._done.is_set():
-            self._result = result
-            self._done.set()
 
 
 @dataclass

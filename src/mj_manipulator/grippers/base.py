@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.core.free_joints import free_joint_of
+from mj_manipulator.core.mujoco_model import subtree_bodies
 
 logger = logging.getLogger(__name__)
 
@@ -42,19 +43,6 @@ def _body_ids(model: mujoco.MjModel, names: Sequence[str], what: str) -> np.ndar
             raise ValueError(f"{what}: no body named {n!r} in the model")
         ids.append(bid)
     return np.asarray(ids, dtype=int)
-
-
-def _subtree(model: mujoco.MjModel, roots: np.ndarray) -> np.ndarray:
-    """Body ids of ``roots`` and all their descendants."""
-    keep = set(int(r) for r in roots)
-    for b in range(model.nbody):
-        p = b
-        while p > 0:
-            if p in keep:
-                keep.add(b)
-                break
-            p = int(model.body_parentid[p])
-    return np.asarray(sorted(keep), dtype=int)
 
 
 class ParallelGripper:
@@ -108,8 +96,12 @@ class ParallelGripper:
         self.kinematic_table = table
         pj = position_joint or mechanism_joints[0]
         self._position_col = list(mechanism_joints).index(pj)
-        self.left_bodies = _subtree(model, _body_ids(model, left_finger_bodies, "left_finger"))
-        self.right_bodies = _subtree(model, _body_ids(model, right_finger_bodies, "right_finger"))
+        self.left_bodies = subtree_bodies(
+            model, _body_ids(model, left_finger_bodies, "left_finger")
+        )
+        self.right_bodies = subtree_bodies(
+            model, _body_ids(model, right_finger_bodies, "right_finger")
+        )
         self._left_mask = np.zeros(model.nbody, dtype=bool)
         self._left_mask[self.left_bodies] = True
         self._right_mask = np.zeros(model.nbody, dtype=bool)

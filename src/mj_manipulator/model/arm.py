@@ -10,11 +10,15 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.core.config import ArmConfig
-from mj_manipulator.core.transforms import validate_pose
+from mj_manipulator.core.mujoco_model import add_subtree_gravcomp, name_to_id
+from mj_manipulator.core.transforms import pose_inverse, validate_pose
+from mj_manipulator.planning.arm_planner import plan_for_arm, point_tsrs, retime_for_arm
 
 if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.core.protocols import Gripper, IKSolver
     from mj_manipulator.world.environment import Environment
+
+__all__ = ["Arm", "add_subtree_gravcomp"]
 
 logger = logging.getLogger(__name__)
 
@@ -22,23 +26,6 @@ logger = logging.getLogger(__name__)
 UNLIMITED_JOINT_RANGE = 2.0 * np.pi
 
 _SUPPORTED_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-
-
-def _name_to_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, what: str) -> int:
-    """MuJoCo id of a named object, or a ValueError listing close matches."""
-    idx = mujoco.mj_name2id(model, obj, name)
-    if idx < 0:
-        count = {
-            mujoco.mjtObj.mjOBJ_JOINT: model.njnt,
-            mujoco.mjtObj.mjOBJ_SITE: model.nsite,
-            mujoco.mjtObj.mjOBJ_ACTUATOR: model.nu,
-            mujoco.mjtObj.mjOBJ_SENSOR: model.nsensor,
-            mujoco.mjtObj.mjOBJ_BODY: model.nbody,
-        }.get(obj, 0)
-        names = [mujoco.mj_id2name(model, obj, i) for i in range(count)]
-        names = [n for n in names if n]
-        raise ValueError(f"no {what} named {name!r} in the model; {what}s: {names[:30]}")
-    return idx
 
 
 class Arm:
@@ -67,7 +54,7 @@ class Arm:
         self.grasp_manager = grasp_manager
         model = env.model
         self.joint_ids = np.array(
-            [_name_to_id(model, mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in config.joint_names],
+            [name_to_id(model, mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in config.joint_names],
             dtype=int,
         )
         for name, jid in zip(config.joint_names, self.joint_ids, strict=True):
@@ -76,7 +63,7 @@ class Arm:
         self.joint_qpos_indices = model.jnt_qposadr[self.joint_ids].astype(int)
         self.joint_qvel_indices = model.jnt_dofadr[self.joint_ids].astype(int)
         self.actuator_ids = self._resolve_actuators()
-        self.ee_site_id = _name_to_id(model, mujoco.mjtObj.mjOBJ_SITE, config.ee_site, "site")
+        self.ee_site_id = name_to_id(model, mujoco.mjtObj.mjOBJ_SITE, config.ee_site, "site")
         self._tcp = None if config.tcp_offset is None else np.array(config.tcp_offset, dtype=float)
         self._scratch = mujoco.MjData(model)
         self._jacp = np.zeros((3, model.nv))
@@ -93,13 +80,20 @@ class Arm:
         self._ft_unavailable: str | None = None
         self._ft_source: Callable[[], np.ndarray] | None = None
 
+    def on_environment(self, env: Environment) -> Arm:
+        """This arm (same config and IK solver, no gripper) bound to another environment.
+
+        Planning uses it on its fork; ``env`` must hold a model with the same joint layout.
+        """
+        return Arm(env, self.config, ik_solver=self.ik_solver, grasp_manager=self.grasp_manager)
+
     # ------------------------------------------------------------------ resolution
     def _resolve_actuators(self) -> np.ndarray:
         model = self.env.model
         if self.config.actuator_names is not None:
             return np.array(
                 [
-                    _name_to_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n, "actuator")
+                    name_to_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n, "actuator")
                     for n in self.config.actuator_names
                 ],
                 dtype=int,
@@ -124,7 +118,7 @@ class Arm:
             return None
         out = []
         for name in (cfg.ft_force_sensor, cfg.ft_torque_sensor):
-            sid = _name_to_id(model, mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor")
+            sid = name_to_id(model, mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor")
             if model.sensor_dim[sid] != 3:
                 raise ValueError(f"sensor {name!r} must be 3-dimensional")
             adr = model.sensor_adr[sid]
@@ -229,8 +223,6 @@ class Arm:
         """Pose of the EE site itself (without ``tcp_offset``) at the live joint positions."""
         T = self.get_ee_pose()
         if self._tcp is not None:
-            from mj_manipulator.core.transforms import pose_inverse
-
             T = T @ pose_inverse(self._tcp)
         return T
 
@@ -262,13 +254,11 @@ class Arm:
         return self.ik_solver.solve(pose, q_init)
 
     # ------------------------------------------------------------------ planning
-    # Thin pass-throughs to mj_manipulator.planning (imported lazily: planning sits above
-    # this layer). Every plan runs on the arm's planning fork, never on the live data;
-    # defaults come from ``config.planning_defaults``; failures are PlanningResults.
+    # Thin pass-throughs to mj_manipulator.planning, which works on any ArmLike. Every plan
+    # runs on the arm's planning fork, never on the live data; defaults come from
+    # ``config.planning_defaults``; failures are PlanningResults.
     def plan_to_configuration(self, q, *, constraint_tsrs=None, timeout=None, seed=None, **kw):
         """Plan a collision-free path from the current configuration to ``q``."""
-        from mj_manipulator.planning.arm_planner import plan_for_arm
-
         goal = self.validate_configuration(q, "q")
         return plan_for_arm(
             self, goal=goal, constraint_tsrs=constraint_tsrs, timeout=timeout, seed=seed, **kw
@@ -276,8 +266,6 @@ class Arm:
 
     def plan_to_configurations(self, qs, *, constraint_tsrs=None, timeout=None, seed=None, **kw):
         """Plan to whichever of the configurations ``qs`` is reached first (``goal_index``)."""
-        from mj_manipulator.planning.arm_planner import plan_for_arm
-
         return plan_for_arm(
             self, goal=qs, constraint_tsrs=constraint_tsrs, timeout=timeout, seed=seed, **kw
         )
@@ -294,16 +282,12 @@ class Arm:
 
     def plan_to_poses(self, poses, *, constraint_tsrs=None, timeout=None, seed=None, **kw):
         """Plan to any of several EE poses (union of point TSRs; ``goal_index`` says which)."""
-        from mj_manipulator.planning.arm_planner import point_tsrs
-
         return self.plan_to_tsrs(
             point_tsrs(poses), constraint_tsrs=constraint_tsrs, timeout=timeout, seed=seed, **kw
         )
 
     def plan_to_tsrs(self, goal_tsrs, *, constraint_tsrs=None, timeout=None, seed=None, **kw):
         """Plan to a union of goal TSRs (EE pose regions); ``goal_index`` names the one reached."""
-        from mj_manipulator.planning.arm_planner import plan_for_arm
-
         return plan_for_arm(
             self,
             goal_tsrs=goal_tsrs,
@@ -315,8 +299,6 @@ class Arm:
 
     def retime(self, path, **kw):
         """TOPP-RA trajectory for a path (array or successful PlanningResult), collision-checked."""
-        from mj_manipulator.planning.arm_planner import retime_for_arm
-
         return retime_for_arm(self, path, **kw)
 
     # ------------------------------------------------------------------ F/T
@@ -351,19 +333,3 @@ class Arm:
 
     def __repr__(self) -> str:
         return f"Arm(name={self.name!r}, dof={self.dof}, ee_site={self.config.ee_site!r})"
-
-
-def add_subtree_gravcomp(spec: mujoco.MjSpec, root_body: str, value: float = 1.0) -> int:
-    """Set ``gravcomp`` on ``root_body`` and every body below it; returns how many bodies."""
-    body = spec.body(root_body)
-    if body is None:
-        names = [b.name for b in spec.bodies if b.name]
-        raise ValueError(f"root_body {root_body!r} not found in spec; bodies: {names[:30]}")
-    count = 0
-    stack = [body]
-    while stack:
-        b = stack.pop()
-        b.gravcomp = value
-        count += 1
-        stack.extend(b.bodies)
-    return count

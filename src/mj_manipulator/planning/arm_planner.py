@@ -19,14 +19,17 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
+from mj_manipulator.collision.checker import CollisionChecker
 from mj_manipulator.planning.cbirrt import CBiRRT, CBiRRTConfig
 from mj_manipulator.planning.joint_space import JointSpace
 from mj_manipulator.planning.lever_arms import geom_lever_arms
 from mj_manipulator.planning.pair_certifier import PairwiseCertifier
 from mj_manipulator.planning.result import PlanningResult
+from mj_manipulator.trajectory.trajectory import Trajectory
+from mj_manipulator.tsr import TSR
 
 if TYPE_CHECKING:  # pragma: no cover
-    from mj_manipulator.model.arm import Arm
+    from mj_manipulator.core.protocols import ArmLike as Arm
 
 logger = logging.getLogger(__name__)
 
@@ -51,12 +54,9 @@ class ArmPlanningContext:
         self._make_fork()
 
     def _make_fork(self) -> None:
-        from mj_manipulator.collision.checker import CollisionChecker
-        from mj_manipulator.model.arm import Arm
-
         arm = self.arm
         self.fork = _fork(arm.env)
-        self.fork_arm = Arm(self.fork, arm.config, ik_solver=arm.ik_solver)
+        self.fork_arm = arm.on_environment(self.fork)
         self.checker = CollisionChecker(
             self.fork.model,
             self.fork.data,
@@ -206,8 +206,6 @@ def plan_for_arm(arm: Arm, **kwargs: Any) -> PlanningResult:
 
 def point_tsrs(poses: Any, name: str = "poses") -> list[Any]:
     """One point TSR per EE pose (world frame 4x4); a single 4x4 array gives one TSR."""
-    from mj_manipulator.tsr import TSR
-
     arr = np.asarray(poses, dtype=float) if not isinstance(poses, (list, tuple)) else None
     if arr is not None and arr.shape == (4, 4):
         return [TSR.from_pose(arr)]
@@ -225,8 +223,6 @@ def retime_for_arm(arm: Arm, path: Any, *, limits: Any = None, **kwargs: Any) ->
     Other keyword arguments go to :meth:`~mj_manipulator.trajectory.trajectory.Trajectory.from_path`
     (e.g. ``control_dt``).
     """
-    from mj_manipulator.trajectory.trajectory import Trajectory
-
     if isinstance(path, PlanningResult):
         if not path.success:
             raise ValueError(

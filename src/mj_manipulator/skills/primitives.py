@@ -13,69 +13,21 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
 from mj_manipulator.core.transforms import make_pose, pose_inverse
 from mj_manipulator.planning.cartesian_path import plan_cartesian_path, translational_waypoints
+from mj_manipulator.skills.primitive_types import (
+    AttemptRecord,
+    PrimitiveConfig,
+    PrimitiveResult,
+)
+from mj_manipulator.skills.primitive_types import ManipulationRobot as Robot
 from mj_manipulator.tsr.placements import object_tsr_to_ee_tsr
 
-if TYPE_CHECKING:  # pragma: no cover
-    from mj_manipulator.skills.robot import RobotBase
-
 logger = logging.getLogger(__name__)
-
-
-@dataclass
-class PrimitiveConfig:
-    """Distances, speeds, sample counts and timeouts of the primitives."""
-
-    pregrasp_distance: float = 0.08
-    lift_height: float = 0.12
-    retreat_height: float = 0.06
-    grasp_samples: int = 32
-    grasp_goals: int = 6
-    place_samples: int = 32
-    place_goals: int = 6
-    max_grasp_rounds: int = 3
-    max_place_rounds: int = 3
-    planning_timeout: float = 4.0
-    approach_speed_scale: float = 0.4
-    transit_speed_scale: float = 1.0
-    settle_time: float = 0.8
-    container_margin: float = 0.0
-    drop_spacing: float = 0.09
-
-
-@dataclass
-class AttemptRecord:
-    """One try of one stage that did not work, and why."""
-
-    primitive: str
-    stage: str
-    reason: str
-    object_name: str | None = None
-    arm: str | None = None
-
-
-@dataclass
-class PrimitiveResult:
-    """Outcome of a primitive: success, what it acted on, failed attempts and timing."""
-
-    success: bool
-    primitive: str
-    object_name: str | None = None
-    arm: str | None = None
-    destination: str | None = None
-    reason: str = ""
-    attempts: list[AttemptRecord] = field(default_factory=list)
-    wall_time: float = 0.0
-    sim_time: float = 0.0
-
-    def __bool__(self) -> bool:
-        return self.success
 
 
 class _StageError(Exception):
@@ -89,7 +41,7 @@ class _StageError(Exception):
 
 # ---------------------------------------------------------------------------- helpers
 def _execute_path(
-    robot: RobotBase, arm_name: str, path: np.ndarray, speed_scale: float, stage: str
+    robot: Robot, arm_name: str, path: np.ndarray, speed_scale: float, stage: str
 ) -> None:
     """Retime a joint path (scaled limits, every sample collision-checked) and execute it."""
     arm = robot.arms[arm_name]
@@ -106,7 +58,7 @@ def _execute_path(
 
 
 def _plan_to_goals(
-    robot: RobotBase, arm_name: str, goals: list[np.ndarray], stage: str
+    robot: Robot, arm_name: str, goals: list[np.ndarray], stage: str
 ) -> tuple[np.ndarray, int]:
     """Plan from the current configuration to any of ``goals``; (path, reached goal index)."""
     arm = robot.arms[arm_name]
@@ -122,7 +74,7 @@ def _plan_to_goals(
 
 
 def _cartesian(
-    robot: RobotBase,
+    robot: Robot,
     arm_name: str,
     direction,
     distance: float,
@@ -146,7 +98,7 @@ def _cartesian(
     return result.path
 
 
-def _try_retreat(robot: RobotBase, arm_name: str, distance: float) -> None:
+def _try_retreat(robot: Robot, arm_name: str, distance: float) -> None:
     """Best-effort move straight up; never raises."""
     try:
         path = _cartesian(robot, arm_name, [0, 0, 1], distance, "retreat", allow_partial=True)
@@ -156,7 +108,7 @@ def _try_retreat(robot: RobotBase, arm_name: str, distance: float) -> None:
         logger.info("retreat on %s skipped: %s", arm_name, exc)
 
 
-def _arm_order(robot: RobotBase, arm: str | None, object_name: str | None) -> list[str]:
+def _arm_order(robot: Robot, arm: str | None, object_name: str | None) -> list[str]:
     if arm is not None:
         if arm not in robot.arms:
             raise ValueError(f"arm: unknown arm {arm!r}; arms: {sorted(robot.arms)}")
@@ -181,7 +133,7 @@ class _GraspPlan:
     template: str
 
 
-def _grasp_plans(robot: RobotBase, arm_name: str, object_name: str) -> list[_GraspPlan]:
+def _grasp_plans(robot: Robot, arm_name: str, object_name: str) -> list[_GraspPlan]:
     """Sampled grasps whose pregrasp IK is valid and whose straight approach is feasible."""
     arm, cfg = robot.arms[arm_name], robot.config
     hand_type = arm.gripper.hand_type
@@ -219,7 +171,7 @@ def _grasp_plans(robot: RobotBase, arm_name: str, object_name: str) -> list[_Gra
     return plans
 
 
-def _pickup_object(robot: RobotBase, arm_name: str, object_name: str) -> None:
+def _pickup_object(robot: Robot, arm_name: str, object_name: str) -> None:
     """One full pick of one object with one arm; raises _StageError on any failure."""
     cfg = robot.config
     plans = _grasp_plans(robot, arm_name, object_name)
@@ -243,9 +195,7 @@ def _pickup_object(robot: RobotBase, arm_name: str, object_name: str) -> None:
         raise _StageError("lift", f"{object_name} slipped out during the lift")
 
 
-def pickup(
-    robot: RobotBase, target: str | None = None, *, arm: str | None = None
-) -> PrimitiveResult:
+def pickup(robot: Robot, target: str | None = None, *, arm: str | None = None) -> PrimitiveResult:
     """Pick up ``target`` (instance or type name; None = any object on the worktop)."""
     t0, sim0 = time.perf_counter(), robot.ctx.time
     result = PrimitiveResult(False, "pickup")
@@ -291,7 +241,7 @@ def pickup(
 
 
 # ---------------------------------------------------------------------------- place
-def _resolve_destination(robot: RobotBase, destination: str | None) -> str:
+def _resolve_destination(robot: Robot, destination: str | None) -> str:
     available = robot.grasp_source.list_destinations()
     if destination is None:
         if not available:
@@ -308,7 +258,7 @@ def _resolve_destination(robot: RobotBase, destination: str | None) -> str:
     raise ValueError(f"unknown destination {destination!r}; destinations: {available}")
 
 
-def _place_goals(robot: RobotBase, arm_name: str, object_name: str, destination: str) -> list:
+def _place_goals(robot: Robot, arm_name: str, object_name: str, destination: str) -> list:
     arm, cfg, env = robot.arms[arm_name], robot.config, robot.env
     placements = robot.grasp_source.get_placements(destination, object_name)
     if not placements:
@@ -337,7 +287,7 @@ def _place_goals(robot: RobotBase, arm_name: str, object_name: str, destination:
     return [q for _, _, q in scored[: cfg.place_goals]]
 
 
-def _contents_xy(robot: RobotBase, destination: str, exclude: str) -> np.ndarray:
+def _contents_xy(robot: Robot, destination: str, exclude: str) -> np.ndarray:
     """Horizontal positions of the objects already inside ``destination`` (a container)."""
     env = robot.env
     if destination not in env.object_names():
@@ -360,7 +310,7 @@ def _crowding(xy: np.ndarray, occupied: np.ndarray, spacing: float) -> float:
     return max(0.0, spacing - nearest)
 
 
-def _verify_placed(robot: RobotBase, object_name: str, destination: str) -> bool:
+def _verify_placed(robot: Robot, object_name: str, destination: str) -> bool:
     env = robot.env
     if destination in env.object_names():
         return bool(
@@ -370,7 +320,7 @@ def _verify_placed(robot: RobotBase, object_name: str, destination: str) -> bool
 
 
 def place(
-    robot: RobotBase, destination: str | None = None, *, arm: str | None = None
+    robot: Robot, destination: str | None = None, *, arm: str | None = None
 ) -> PrimitiveResult:
     """Put the held object at ``destination`` (container or surface; instance or type name)."""
     t0, sim0 = time.perf_counter(), robot.ctx.time
@@ -426,7 +376,7 @@ def place(
 
 
 # ---------------------------------------------------------------------------- go home
-def go_home(robot: RobotBase, *, arm: str | None = None) -> PrimitiveResult:
+def go_home(robot: Robot, *, arm: str | None = None) -> PrimitiveResult:
     """Plan and move every arm (or one) to its home configuration; retreat first if stuck."""
     t0, sim0 = time.perf_counter(), robot.ctx.time
     result = PrimitiveResult(True, "go_home")
@@ -456,7 +406,7 @@ def _record(result: PrimitiveResult, primitive: str, stage: str, reason: str, ob
     result.attempts.append(AttemptRecord(primitive, stage, reason, obj, arm))
 
 
-def _recover(robot: RobotBase, arm_name: str, stage: str) -> None:
+def _recover(robot: Robot, arm_name: str, stage: str) -> None:
     """Back out after a failed pickup stage: open the hand if nothing is held, retreat."""
     try:
         robot.ctx.hold()
@@ -470,14 +420,14 @@ def _recover(robot: RobotBase, arm_name: str, stage: str) -> None:
         logger.exception("recovery on %s failed", arm_name)
 
 
-def _go_home_quietly(robot: RobotBase, arm: str | None) -> None:
+def _go_home_quietly(robot: Robot, arm: str | None) -> None:
     try:
         go_home(robot, arm=arm)
     except Exception:
         logger.exception("go_home after a failed pickup crashed")
 
 
-def _finish(robot: RobotBase, result: PrimitiveResult, t0: float, sim0: float) -> PrimitiveResult:
+def _finish(robot: Robot, result: PrimitiveResult, t0: float, sim0: float) -> PrimitiveResult:
     result.wall_time = time.perf_counter() - t0
     result.sim_time = robot.ctx.time - sim0
     robot.last_result = result

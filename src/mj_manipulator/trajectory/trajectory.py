@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mj_manipulator.core.config import KinematicLimits
+from mj_manipulator.core.validation import real_array
 from mj_manipulator.trajectory.retiming import (
     DEFAULT_MAX_DEVIATION,
     RetimingError,
@@ -54,13 +55,8 @@ DEFAULT_CONTROL_DT = 0.008
 
 
 def _finite_array(value, name: str, ndim: int) -> np.ndarray:
-    """``value`` as a finite float array of ``ndim`` dimensions, else a ValueError naming it."""
-    arr = np.ascontiguousarray(value, dtype=float)
-    if arr.ndim != ndim:
-        raise ValueError(f"{name} must be a {ndim}-D array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite (no NaN or inf)")
-    return arr
+    """``value`` as a contiguous finite float array of ``ndim`` dimensions."""
+    return np.ascontiguousarray(real_array(value, name, ndim=ndim))
 
 
 @dataclass(eq=False)

@@ -32,6 +32,7 @@ import logging
 
 import numpy as np
 
+from mj_manipulator.core import validation as check
 from mj_manipulator.tsr.template import TSRTemplate
 
 __all__ = ["ParallelJawGripper"]
@@ -41,24 +42,6 @@ logger = logging.getLogger(__name__)
 _AXES = np.eye(3)
 _FULL_TURN = (-np.pi, np.pi)
 _BW_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
-
-
-def _positive(value, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value}")
-    return value
-
-
-def _non_negative(value, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
-    value = float(value)
-    if not np.isfinite(value) or value < 0.0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value}")
-    return value
 
 
 def _half_extents(half_extents) -> np.ndarray:
@@ -135,19 +118,21 @@ class ParallelJawGripper:
             max_aperture = self.MAX_APERTURE
         if finger_length is None or max_aperture is None:
             raise TypeError("finger_length and max_aperture are required for a generic gripper")
-        self.finger_length = _positive(finger_length, "finger_length")
-        self.max_aperture = _positive(max_aperture, "max_aperture")
+        self.finger_length = check.positive(finger_length, "finger_length")
+        self.max_aperture = check.positive(max_aperture, "max_aperture")
         if palm_offset_from_mount is None:
             palm_offset_from_mount = self.PALM_OFFSET_FROM_MOUNT
-        self.palm_offset_from_mount = _non_negative(
+        self.palm_offset_from_mount = check.non_negative(
             palm_offset_from_mount, "palm_offset_from_mount"
         )
-        self.pad_width = _positive(self.PAD_WIDTH if pad_width is None else pad_width, "pad_width")
-        self.pad_half_length = _positive(
+        self.pad_width = check.positive(
+            self.PAD_WIDTH if pad_width is None else pad_width, "pad_width"
+        )
+        self.pad_half_length = check.positive(
             self.PAD_HALF_LENGTH if pad_half_length is None else pad_half_length, "pad_half_length"
         )
-        self.palm_clearance = _non_negative(palm_clearance, "palm_clearance")
-        self.aperture_clearance = _non_negative(aperture_clearance, "aperture_clearance")
+        self.palm_clearance = check.non_negative(palm_clearance, "palm_clearance")
+        self.aperture_clearance = check.non_negative(aperture_clearance, "aperture_clearance")
         if self.aperture_clearance >= self.max_aperture:
             raise ValueError(
                 f"aperture_clearance ({self.aperture_clearance}) must be below max_aperture "
@@ -220,7 +205,7 @@ class ParallelJawGripper:
 
     def _round_depth(self, radius: float, depth: float | None, what: str) -> float | None:
         if depth is not None:
-            depth = _positive(depth, "depth")
+            depth = check.positive(depth, "depth")
             if depth < radius + self.palm_clearance:
                 raise ValueError(
                     f"depth {depth} puts the palm inside the {what} "
@@ -252,8 +237,8 @@ class ParallelJawGripper:
         and a slide along the axis keeping the pads on the cylinder. ``depth`` (palm to axis)
         defaults to centring the axis on the pads, pushed out for palm clearance.
         """
-        radius = _positive(radius, "radius")
-        height = _positive(height, "height")
+        radius = check.positive(radius, "radius")
+        height = check.positive(height, "height")
         if self._too_wide(2.0 * radius, "cylinder diameter"):
             return []
         d = self._round_depth(radius, depth, "cylinder")
@@ -285,8 +270,8 @@ class ParallelJawGripper:
         return self._cylinder_end(radius, height, from_top=False)
 
     def _cylinder_end(self, radius: float, height: float, *, from_top: bool) -> list[TSRTemplate]:
-        radius = _positive(radius, "radius")
-        height = _positive(height, "height")
+        radius = check.positive(radius, "radius")
+        height = check.positive(height, "height")
         if self._too_wide(2.0 * radius, "cylinder diameter"):
             return []
         span = self._flat_span(0.5 * height, "cylinder")
@@ -362,7 +347,7 @@ class ParallelJawGripper:
     ) -> list[TSRTemplate]:
         """Grasps aimed at the centre from any azimuth, approach elevation within ``elevation``
         (0 = horizontal, π/2 = straight down), any spin about the approach; fixed depth."""
-        radius = _positive(radius, "radius")
+        radius = check.positive(radius, "radius")
         lo_el, hi_el = (float(v) for v in elevation)
         if not (-np.pi / 2 <= lo_el <= hi_el <= np.pi / 2):
             raise ValueError(

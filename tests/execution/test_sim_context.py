@@ -2,14 +2,23 @@
 
 import threading
 import time
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
 import pytest
 
+from mj_manipulator.arms import (
+    add_franka_ee_site,
+    add_franka_finger_exclude,
+    create_franka_arm,
+    create_ur5e_arm,
+)
 from mj_manipulator.execution.ownership import OwnerLevel
 from mj_manipulator.execution.sim_context import ExecutionStatus, SimContext
+from mj_manipulator.planning.result import PlanningResult, PlanStatus
 from mj_manipulator.trajectory.trajectory import Trajectory
+from mj_manipulator.world.environment import Environment
 
 
 def _line(q0, q1, n=150, dt=0.008, entity="franka"):
@@ -264,3 +273,128 @@ def test_mujoco_viewer_without_a_display_falls_back_to_headless(franka_can_scene
     with SimContext(env.model, env.data, {"franka": arm}, physics=False, viewer="mujoco") as ctx:
         ctx.advance(0.05)
         assert ctx._viewer is None
+
+
+# ---------------------------------------------------------------------- what execute accepts
+def test_execute_runs_lists_and_objects_holding_trajectories(franka_can_scene):
+    env, arm = franka_can_scene
+    q0 = arm.get_joint_positions()
+    q1, q2 = q0 + 0.05, q0 + 0.1
+    with SimContext(env.model, env.data, {"franka": arm}, physics=False) as ctx:
+        result = ctx.execute([_line(q0, q1, n=10), _line(q1, q2, n=20)])
+        assert result.success and result.ticks == 20  # the last trajectory's result
+        np.testing.assert_allclose(arm.get_joint_positions(), q2)
+        plan = SimpleNamespace(
+            base_trajectory=None, trajectory=_line(q2, q1, n=10), trajectories=[_line(q1, q0)]
+        )
+        assert ctx.execute(plan).success
+        np.testing.assert_allclose(arm.get_joint_positions(), q0)
+        failed = ctx.execute(SimpleNamespace(trajectory=None, success=False))
+        assert failed.status is ExecutionStatus.FAILED
+        assert failed.message == "nothing to execute"
+
+
+def test_execute_retimes_a_successful_planning_result(franka_can_scene):
+    env, arm = franka_can_scene
+    q_goal = arm.get_joint_positions() + np.array([0.3, -0.2, 0.2, 0.3, -0.2, 0.2, 0.3])
+    plan = arm.plan_to_configuration(q_goal, seed=0)
+    assert isinstance(plan, PlanningResult) and plan.success
+    expected = arm.retime(plan, control_dt=0.008)
+    with SimContext(env.model, env.data, {"franka": arm}, physics=False) as ctx:
+        result = ctx.execute(plan)
+        assert result.success
+        assert result.ticks == len(expected)  # retimed at the context's control period
+        np.testing.assert_allclose(arm.get_joint_positions(), plan.path[-1], atol=1e-12)
+        # Anything shaped like a planning result works too, and so does naming the arm.
+        back = SimpleNamespace(success=True, path=plan.path[::-1], message="")
+        assert ctx.execute(back, arm="franka").success
+        np.testing.assert_allclose(arm.get_joint_positions(), plan.path[0], atol=1e-12)
+
+
+def test_a_failed_planning_result_moves_nothing(franka_can_scene):
+    env, arm = franka_can_scene
+    q0 = arm.get_joint_positions()
+    failed = PlanningResult(PlanStatus.NO_IK, message="no IK solution reaches the goal")
+    with SimContext(env.model, env.data, {"franka": arm}, physics=True) as ctx:
+        result = ctx.execute(failed)
+        assert result.status is ExecutionStatus.FAILED
+        assert result.message == "no IK solution reaches the goal"
+        # In a list, nothing before the failed plan runs either.
+        result = ctx.execute([_line(q0, q0 + 0.1, n=10), failed])
+        assert result.status is ExecutionStatus.FAILED
+        silent = ctx.execute(PlanningResult(PlanStatus.TIMEOUT))
+        assert silent.status is ExecutionStatus.FAILED and "TIMEOUT" in silent.message
+        assert ctx.tick_count == 0 and ctx.time == 0.0
+    np.testing.assert_allclose(arm.get_joint_positions(), q0)
+
+
+def test_a_planning_result_that_cannot_be_retimed_fails(franka_can_scene):
+    env, arm = franka_can_scene
+    q0 = arm.get_joint_positions()
+    into_the_can = q0 + np.array([0.0, 0.3, 0.0, 0.3, 0.0, 0.0, 0.0])
+    lie = PlanningResult(PlanStatus.SUCCESS, path=np.array([q0, into_the_can]))
+    with SimContext(env.model, env.data, {"franka": arm}, physics=False) as ctx:
+        result = ctx.execute(lie)
+        assert result.status is ExecutionStatus.FAILED
+        assert "is_valid" in result.message
+        assert ctx.tick_count == 0
+    np.testing.assert_allclose(arm.get_joint_positions(), q0)
+
+
+def _two_arm_scene(ur5e_dir, panda_dir, right: str):
+    """A UR5e ("left") and a UR5e or a Panda ("right") 1.2 m apart, both at home."""
+    world = mujoco.MjSpec()
+    sources = {"ur5e": ur5e_dir / "ur5e.xml", "panda": panda_dir / "panda.xml"}
+    for prefix, kind, x in (("left/", "ur5e", 0.0), ("right/", right, 1.2)):
+        mount = world.worldbody.add_body(name=prefix + "mount", pos=[x, 0.0, 0.0])
+        child = mujoco.MjSpec.from_file(str(sources[kind]))
+        world.attach(child, prefix=prefix, frame=mount.add_frame())
+    if right == "panda":
+        add_franka_ee_site(world, prefix="right/")
+        add_franka_finger_exclude(world, prefix="right/")
+    env = Environment(world)
+    make_right = create_franka_arm if right == "panda" else create_ur5e_arm
+    arms = {
+        "left": create_ur5e_arm(env, prefix="left/", with_ik="none"),
+        "right": make_right(env, prefix="right/", with_ik="none"),
+    }
+    for arm in arms.values():
+        env.data.qpos[arm.joint_qpos_indices] = arm.config.home
+    mujoco.mj_forward(env.model, env.data)
+    return env, arms
+
+
+def _step_path(arm, dq):
+    q0 = arm.get_joint_positions()
+    return PlanningResult(PlanStatus.SUCCESS, path=np.array([q0, q0 + dq]))
+
+
+@pytest.mark.filterwarnings("ignore:Attach conflict")  # child <option> is not merged
+def test_with_several_arms_the_path_dof_picks_the_arm(ur5e_dir, panda_dir):
+    env, arms = _two_arm_scene(ur5e_dir, panda_dir, right="panda")
+    home = {name: arm.get_joint_positions() for name, arm in arms.items()}
+    with SimContext(env.model, env.data, arms, physics=False) as ctx:
+        assert ctx.execute(_step_path(arms["right"], 0.1)).success  # 7 joints: the Panda
+        np.testing.assert_allclose(arms["right"].get_joint_positions(), home["right"] + 0.1)
+        np.testing.assert_allclose(arms["left"].get_joint_positions(), home["left"])
+        assert ctx.execute(_step_path(arms["left"], 0.1)).success  # 6 joints: the UR5e
+        np.testing.assert_allclose(arms["left"].get_joint_positions(), home["left"] + 0.1)
+        with pytest.raises(ValueError, match="path has 6 joints, 'right' has 7"):
+            ctx.execute(_step_path(arms["left"], 0.1), arm="right")
+
+
+@pytest.mark.filterwarnings("ignore:Attach conflict")  # child <option> is not merged
+def test_with_several_arms_of_one_dof_the_arm_must_be_named(ur5e_dir, panda_dir):
+    env, arms = _two_arm_scene(ur5e_dir, panda_dir, right="ur5e")
+    home = {name: arm.get_joint_positions() for name, arm in arms.items()}
+    plan = _step_path(arms["right"], 0.2)
+    with SimContext(env.model, env.data, arms, physics=False) as ctx:
+        with pytest.raises(ValueError, match=r"pass execute\(result, arm=name\)"):
+            ctx.execute(plan)
+        with pytest.raises(ValueError, match="unknown arm 'middle'"):
+            ctx.execute(plan, arm="middle")
+        assert ctx.tick_count == 0
+        result = ctx.execute(plan, arm="right")
+        assert result.success
+    np.testing.assert_allclose(arms["right"].get_joint_positions(), home["right"] + 0.2)
+    np.testing.assert_allclose(arms["left"].get_joint_positions(), home["left"])

@@ -214,8 +214,14 @@ class ExecutionContext(Protocol):
         """Release the E-stop."""
         ...
 
-    def execute(self, item: Any, *, timeout: float | None = None) -> ExecutionResult:
-        """Run a trajectory, a list of them or a successful plan result (base first)."""
+    def execute(
+        self, item: Any, *, arm: str | None = None, timeout: float | None = None
+    ) -> ExecutionResult:
+        """Run a trajectory, a list of them or a planning result (base first).
+
+        A successful planning result's path is retimed by its arm (``arm``, or the one arm
+        with the path's dof); a failed one returns ``FAILED`` without moving anything.
+        """
         ...
 
     def step(self, targets: Mapping[str, np.ndarray] | None = None) -> None:

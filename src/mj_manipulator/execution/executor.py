@@ -4,11 +4,23 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
 logger = logging.getLogger(__name__)
+
+#: Joint or actuator indices: a sequence of ints or an integer array.
+Indices = Sequence[int] | np.ndarray
+
+
+class JointExecutor(Protocol):
+    """Anything the loop can send a joint target to once per tick."""
+
+    def apply(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """Command joint positions ``q`` and velocities ``qd`` (None: zero)."""
+        ...
 
 
 class KinematicExecutor:
@@ -22,9 +34,9 @@ class KinematicExecutor:
         self,
         model: mujoco.MjModel,
         data: mujoco.MjData,
-        qpos_indices: Sequence[int],
-        qvel_indices: Sequence[int],
-        actuator_ids: Sequence[int] = (),
+        qpos_indices: Indices,
+        qvel_indices: Indices,
+        actuator_ids: Indices = (),
     ) -> None:
         self.model = model
         self.data = data
@@ -53,9 +65,9 @@ class PhysicsExecutor:
         self,
         model: mujoco.MjModel,
         data: mujoco.MjData,
-        qpos_indices: Sequence[int],
-        qvel_indices: Sequence[int],
-        actuator_ids: Sequence[int],
+        qpos_indices: Indices,
+        qvel_indices: Indices,
+        actuator_ids: Indices,
         *,
         velocity_feedforward: bool = True,
         lookahead: float = 0.0,

@@ -156,3 +156,13 @@ class GraspVerifier:
     def is_holding(self) -> bool:
         """True while the verifier believes the object is held."""
         return self.state is GraspState.HOLDING
+
+
+def verifier_for_arm(arm: Any, *, ft_available: bool) -> GraspVerifier | None:
+    """A verifier for ``arm``'s gripper, or None when it has none that reports finger contacts."""
+    gripper = getattr(arm, "gripper", None)
+    if gripper is None or not hasattr(gripper, "finger_contacts"):
+        return None
+    verifier = GraspVerifier(gripper, arm=arm)
+    verifier.ft_available = ft_available
+    return verifier

@@ -22,16 +22,14 @@ from typing import Any, Protocol, runtime_checkable
 import mujoco
 import numpy as np
 
-from mj_manipulator.core.free_joints import free_joint_bodies, write_free_joint_pose
+from mj_manipulator.core.free_joints import free_joint_bodies, free_qpos_adr, write_free_joint_pose
+from mj_manipulator.core.results import ExecutionResult, ExecutionStatus
 from mj_manipulator.core.transforms import pose_from_pos_quat
-from mj_manipulator.execution.arm_controller import SimArmController
+from mj_manipulator.execution.arm_controller import GripperActionConfig, SimArmController
+from mj_manipulator.execution.commanded import Commanded
 from mj_manipulator.execution.executor import PhysicsExecutor
-from mj_manipulator.execution.sim_context import (
-    ExecutionResult,
-    ExecutionStatus,
-    SimContext,
-    TaskGenerator,
-)
+from mj_manipulator.execution.sim_context import SimContext
+from mj_manipulator.execution.tasks import TaskGenerator
 
 logger = logging.getLogger(__name__)
 
@@ -89,6 +87,12 @@ class _DriverExecutor:
 class HardwareArmController(SimArmController):
     """``ctx.arm(name)`` on hardware: gripper actions go through the driver."""
 
+    def __init__(
+        self, ctx: HardwareContext, name: str, config: GripperActionConfig | None = None
+    ) -> None:
+        super().__init__(ctx, name, config)
+        self.driver = ctx.driver
+
     def _close_task(self, object_name: str | None) -> TaskGenerator:
         return self._driver_gripper_task(1.0, self.config.close_timeout)
 
@@ -96,19 +100,17 @@ class HardwareArmController(SimArmController):
         return self._driver_gripper_task(0.0, self.config.open_timeout)
 
     def _driver_gripper_task(self, fraction: float, timeout: float) -> TaskGenerator:
-        ctx: HardwareContext = self.ctx  # type: ignore[assignment]
-        ctx.driver.command_gripper(self.name, fraction)
-        max_ticks = round(timeout / ctx.control_dt)
+        self.driver.command_gripper(self.name, fraction)
+        max_ticks = round(timeout / self.ctx.control_dt)
         for k in range(max_ticks):
             yield
-            reading = ctx.driver.read_gripper(self.name)
+            reading = self.driver.read_gripper(self.name)
             if k > 3 and not reading.moving:
                 break
         return ExecutionResult(ExecutionStatus.SUCCEEDED, "gripper settled")
 
     def _pick_held(self, object_name: str | None) -> str | None:
-        ctx: HardwareContext = self.ctx  # type: ignore[assignment]
-        if not ctx.driver.read_gripper(self.name).object_detected:
+        if not self.driver.read_gripper(self.name).object_detected:
             return None
         if object_name is not None:
             return object_name
@@ -148,9 +150,10 @@ class HardwareContext(SimContext):
         for verifier in self.verifiers.values():
             verifier.ft_available = True
 
-    def _make_commanded(self, name: str, item: Any):  # type: ignore[override]
+    def _make_commanded(self, name: str, item: Any) -> Commanded:
+        """The commanded joints of one arm or entity, whose targets go to the driver."""
         cmd = super()._make_commanded(name, item)
-        cmd.executor = _DriverExecutor(self.driver, name)  # type: ignore[assignment]
+        cmd.executor = _DriverExecutor(self.driver, name)
         return cmd
 
     @property
@@ -182,7 +185,7 @@ class HardwareContext(SimContext):
         perceive = getattr(self.driver, "read_object_poses", None)
         if perceive is not None:
             for obj, pose in perceive().items():
-                adr = self._free_qpos_adr(obj)
+                adr = free_qpos_adr(self.model, obj)
                 if adr is not None:
                     write_free_joint_pose(data, adr, pose)
         elif self.grasp_manager is not None:

@@ -1,0 +1,195 @@
+"""Trajectory execution: what ``ctx.execute`` accepts, which arm runs it, the task that plays it.
+
+``execute`` takes a ``Trajectory`` (anything with ``positions`` and ``timestamps``), a list of
+them, an object holding them (``base_trajectory``, ``trajectory``, ``trajectories``; the base
+runs first), or a planning result (anything with ``success`` and an (N, dof) ``path``, such
+as :class:`~mj_manipulator.planning.result.PlanningResult`). A successful planning result is
+retimed with its arm's own limits and collision checker (``arm.retime``); a failed one is
+reported as ``FAILED`` with the planner's message and nothing moves.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any, Protocol
+
+import numpy as np
+
+from mj_manipulator.core.results import ExecutionResult, ExecutionStatus
+from mj_manipulator.execution.ownership import OwnerLevel
+from mj_manipulator.execution.tasks import TaskGenerator, TaskHandle
+from mj_manipulator.trajectory.retiming import RetimingError
+
+
+class TrajectoryHost(Protocol):
+    """What trajectory execution needs from its context (``SimContext`` provides it)."""
+
+    arms: dict[str, Any]
+
+    @property
+    def control_dt(self) -> float:
+        """Control period in seconds."""
+        ...
+
+    def submit(
+        self,
+        generator: TaskGenerator,
+        names: Iterable[str],
+        *,
+        level: OwnerLevel = OwnerLevel.TRAJECTORY,
+        label: str = "task",
+    ) -> TaskHandle:
+        """Queue a task commanding ``names``."""
+        ...
+
+    def run(self, handle: TaskHandle, timeout: float | None = None) -> ExecutionResult:
+        """Wait for a task to finish."""
+        ...
+
+    def set_target(self, name: str, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """Set the joint target of one arm or entity."""
+        ...
+
+
+def is_trajectory(item: Any) -> bool:
+    """True for a ``Trajectory`` or anything shaped like one (``positions``, ``timestamps``)."""
+    return hasattr(item, "positions") and hasattr(item, "timestamps")
+
+
+def is_planning_result(item: Any) -> bool:
+    """True for a ``PlanningResult`` or anything shaped like one (``success``, ``path``)."""
+    return hasattr(item, "success") and hasattr(item, "path")
+
+
+def planning_failure_message(result: Any) -> str:
+    """The planner's message for a failed result, or its status when the message is empty."""
+    message = getattr(result, "message", "")
+    if message:
+        return str(message)
+    status = getattr(result, "status", None)
+    return f"planning failed ({getattr(status, 'name', status)})"
+
+
+def collect(item: Any) -> list[Any]:
+    """The trajectories and planning results in ``item``, in execution order.
+
+    Raises TypeError for something that holds neither (a failed result without a path
+    gives an empty list).
+    """
+    if item is None:
+        return []
+    if is_trajectory(item):
+        return [item]
+    if isinstance(item, (list, tuple)):
+        out = []
+        for sub in item:
+            out.extend(collect(sub))
+        return out
+    base = getattr(item, "base_trajectory", None)
+    arm = getattr(item, "trajectory", None)
+    many = getattr(item, "trajectories", None)
+    out = collect(base) + collect(arm)
+    if many is not None:
+        out += collect(list(many))
+    if out:
+        return out
+    if is_planning_result(item):
+        return [item]
+    if getattr(item, "success", True) is False:
+        return []
+    raise TypeError(f"cannot execute a {type(item).__name__}; expected a Trajectory")
+
+
+class TrajectoryExecution:
+    """Runs trajectories and planning results on a context, one task per trajectory.
+
+    ``dofs`` gives the joint count of every arm and entity the context commands.
+    """
+
+    def __init__(self, host: TrajectoryHost, dofs: Mapping[str, int]) -> None:
+        self._host = host
+        self._dofs = dict(dofs)
+
+    def execute(
+        self, item: Any, *, arm: str | None = None, timeout: float | None = None
+    ) -> ExecutionResult:
+        """Run ``item``; ``arm`` names the arm for planning results (default: found by dof)."""
+        if arm is not None and arm not in self._host.arms:
+            raise ValueError(f"unknown arm {arm!r}; arms: {sorted(self._host.arms)}")
+        steps = collect(item)
+        if not steps:
+            return ExecutionResult(ExecutionStatus.FAILED, "nothing to execute")
+        for step in steps:
+            if not is_trajectory(step) and not step.success:
+                return ExecutionResult(ExecutionStatus.FAILED, planning_failure_message(step))
+        try:
+            trajectories = [s if is_trajectory(s) else self._retime(s, arm) for s in steps]
+        except RetimingError as exc:
+            return ExecutionResult(ExecutionStatus.FAILED, f"retiming the planned path: {exc}")
+        last = ExecutionResult(ExecutionStatus.SUCCEEDED)
+        for traj in trajectories:
+            name = self._target(traj)
+            handle = self._host.submit(self._task(name, traj), [name], label=f"trajectory:{name}")
+            last = self._host.run(handle, timeout)
+            if not last.success:
+                return last
+        return last
+
+    def _retime(self, result: Any, arm: str | None) -> Any:
+        """The trajectory of a successful planning result, retimed by the arm that runs it."""
+        path = None if result.path is None else np.asarray(result.path, dtype=float)
+        if path is None or path.ndim != 2:
+            raise ValueError("a successful planning result needs an (N, dof) path")
+        name = arm if arm is not None else self._arm_for(path.shape[1])
+        if self._dofs[name] != path.shape[1]:
+            raise ValueError(f"path has {path.shape[1]} joints, {name!r} has {self._dofs[name]}")
+        retime = getattr(self._host.arms[name], "retime", None)
+        if retime is None:
+            raise TypeError(f"arm {name!r} cannot retime a path; execute a Trajectory instead")
+        return retime(path, control_dt=self._host.control_dt, entity=name)
+
+    def _arm_for(self, dof: int) -> str:
+        """The only arm, or the only arm with ``dof`` joints."""
+        arms = list(self._host.arms)
+        if len(arms) == 1:
+            return arms[0]
+        matches = [n for n in arms if self._dofs[n] == dof]
+        if len(matches) == 1:
+            return matches[0]
+        raise ValueError(
+            f"{len(matches)} of the arms {sorted(arms)} have {dof} joints; "
+            "pass execute(result, arm=name)"
+        )
+
+    def _target(self, traj: Any) -> str:
+        """The arm or entity a trajectory commands: its ``entity``, else the only match."""
+        name = getattr(traj, "entity", None)
+        if name in self._dofs:
+            return name
+        if name is None and len(self._host.arms) == 1:
+            return next(iter(self._host.arms))
+        dof = np.asarray(traj.positions).shape[1]
+        matches = [n for n, d in self._dofs.items() if d == dof]
+        if name is None and len(matches) == 1:
+            return matches[0]
+        raise ValueError(
+            f"trajectory entity {name!r} is not one of {sorted(self._dofs)}; "
+            "set Trajectory.entity to the arm's name"
+        )
+
+    def _task(self, name: str, traj: Any) -> TaskGenerator:
+        """Task that commands one trajectory sample per tick (the last one without velocity)."""
+        positions = np.asarray(traj.positions, dtype=float)
+        velocities = getattr(traj, "velocities", None)
+        velocities = None if velocities is None else np.asarray(velocities, dtype=float)
+        if positions.shape[1] != self._dofs[name]:
+            raise ValueError(
+                f"trajectory has {positions.shape[1]} joints, {name!r} has {self._dofs[name]}"
+            )
+        for k in range(positions.shape[0]):
+            if k > 0:
+                yield
+            last = k == positions.shape[0] - 1
+            qd = None if (velocities is None or last) else velocities[k]
+            self._host.set_target(name, positions[k], qd)
+        return ExecutionResult(ExecutionStatus.SUCCEEDED, f"{len(positions)} samples")

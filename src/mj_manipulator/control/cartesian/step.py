@@ -1,0 +1,274 @@
+"""One Cartesian control step: a box-constrained damped least-squares QP.
+
+Each :meth:`CartesianStepper.step` solves::
+
+    min_qd  ||S (J qd - v)||² + λ ||qd||²     s.t.  lb <= qd <= ub
+
+where ``S = diag(1, 1, 1, L, L, L)`` weighs rotation against translation with the length
+scale ``L`` and the box ``[lb, ub]`` combines the joint velocity limits with the joint
+position limits turned into velocity limits for the step ``dt``. The solution is clipped
+into the box and the position bounds are shrunk by a few ulps, so the returned ``qd`` and
+``q_next = q + qd * dt`` respect the limits exactly, whatever the solver tolerance.
+See ``docs/cartesian-control.md`` for the derivation.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import TYPE_CHECKING, Self
+
+import mujoco
+import numpy as np
+
+from mj_manipulator.control.cartesian.types import (
+    FRAMES,
+    LIMIT_JOINT,
+    LIMIT_VELOCITY,
+    CartesianControllerConfig,
+    CartesianStepResult,
+)
+from mj_manipulator.control.cartesian_qp import make_box_qp_solver
+from mj_manipulator.core import validation as check
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mj_manipulator.model.arm import Arm
+
+logger = logging.getLogger(__name__)
+
+# Position-derived bounds are multiplied by this so that q + qd * dt stays inside the
+# limit after the three roundings of (limit - q) / dt * dt + q (see the docs).
+_SHRINK = 1.0 - 8.0 * np.finfo(float).eps
+# Stand-in range for continuous joints: far beyond any velocity bound, still finite.
+_UNBOUNDED = 1e100
+
+
+def _as_index(indices) -> np.ndarray | slice:
+    """A slice when ``indices`` are consecutive (cheaper to apply), else an int array."""
+    idx = np.asarray(indices, dtype=int)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
+class CartesianStepper:
+    """Single control steps of :class:`CartesianController`: kinematics, bounds and the QP.
+
+    Kinematics are evaluated in a private ``MjData``, so nothing here touches the
+    simulation; one instance keeps one QP warm start and is not thread-safe.
+    """
+
+    def __init__(self, arm: Arm, config: CartesianControllerConfig | None = None) -> None:
+        if config is None:
+            config = CartesianControllerConfig()
+        if not isinstance(config, CartesianControllerConfig):
+            raise TypeError(
+                f"config must be a CartesianControllerConfig, got {type(config).__name__}"
+            )
+        for attr in ("joint_qpos_indices", "joint_qvel_indices", "ee_site_id", "env"):
+            if not hasattr(arm, attr):
+                raise TypeError(f"arm must be an mj_manipulator Arm (missing {attr!r})")
+        self.arm = arm
+        self.config = config
+        n = arm.dof
+        self.dof = n
+        limits = arm.config.kinematic_limits
+        self._vmax = limits.velocity * config.velocity_scale
+        self._amax = limits.acceleration * config.acceleration_scale
+        lower, upper = arm.get_joint_limits()
+        lo = lower + config.position_margin
+        hi = upper - config.position_margin
+        continuous = np.asarray(arm.is_continuous, dtype=bool)
+        lo[continuous] = -_UNBOUNDED
+        hi[continuous] = _UNBOUNDED
+        if np.any(lo > hi):
+            raise ValueError(
+                f"position_margin {config.position_margin} leaves no range for joints "
+                f"{np.flatnonzero(lo > hi).tolist()}"
+            )
+        # Bounds are handled as stacked rows [upper side; lower side negated] so both
+        # sides take one numpy call each: row 0 bounds +qd, row 1 bounds -qd.
+        self._limits = np.vstack((hi, -lo))
+        self._sign = np.array([[1.0], [-1.0]])
+        two_over_acc = 2.0 / self._amax
+        self._two_over_acc = np.vstack((two_over_acc, two_over_acc))
+        self._dt_cached = None
+        self._vel2 = np.vstack((self._vmax, self._vmax))
+        self._weights = np.array([1.0, 1.0, 1.0, *([config.length_scale] * 3)])
+        self._weights_col = self._weights[:, None].copy()
+        self._damping = config.damping * np.eye(n)
+        self._solver = make_box_qp_solver(
+            config.solver, n, osqp_settings=config.osqp, pgd_settings=config.pgd
+        )
+        model = arm.env.model
+        self._model = model
+        self._data = mujoco.MjData(model)
+        self._qpos_idx = _as_index(arm.joint_qpos_indices)
+        self._dof_idx = _as_index(arm.joint_qvel_indices)
+        self._site = int(arm.ee_site_id)
+        self._body = int(model.site_bodyid[self._site])
+        tcp = arm.config.tcp_offset
+        self._tcp = None if tcp is None else np.asarray(tcp, dtype=float)
+        self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
+        self._J = np.zeros((6, n))
+        self._pos = np.zeros(3)
+        self._rot = np.eye(3)
+        self.last_result: CartesianStepResult | None = None
+
+    @classmethod
+    def from_arm(cls, arm: Arm, config: CartesianControllerConfig | None = None) -> Self:
+        """Build a controller for ``arm`` (same as the constructor)."""
+        return cls(arm, config)
+
+    @property
+    def solver_name(self) -> str:
+        """Name of the QP solver in use."""
+        return self._solver.name
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Re-sync to the measured state: drop the solver warm start and the last result."""
+        self._solver.reset()
+        self.last_result = None
+
+    # ------------------------------------------------------------------ kinematics
+    def _update_kinematics(self, q: np.ndarray) -> None:
+        """EE position, rotation and 6 x dof world Jacobian at ``q`` into the caches."""
+        model, data, live = self._model, self._data, self.arm.env.data
+        data.qpos[:] = live.qpos
+        data.qpos[self._qpos_idx] = q
+        if model.nmocap:
+            data.mocap_pos[:] = live.mocap_pos
+            data.mocap_quat[:] = live.mocap_quat
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        rot = data.site_xmat[self._site].reshape(3, 3)
+        pos = data.site_xpos[self._site]
+        if self._tcp is None:
+            self._rot[:] = rot
+            self._pos[:] = pos
+        else:
+            self._rot[:] = rot @ self._tcp[:3, :3]
+            self._pos[:] = pos + rot @ self._tcp[:3, 3]
+        mujoco.mj_jac(model, data, self._jacp, self._jacr, self._pos, self._body)
+        self._J[:3] = self._jacp[:, self._dof_idx]
+        self._J[3:] = self._jacr[:, self._dof_idx]
+
+    def jacobian(self, q=None) -> np.ndarray:
+        """6 x dof EE Jacobian (rows [linear; angular], world frame) at ``q`` or the live state."""
+        q = self._resolve_q(q)
+        self._update_kinematics(q)
+        return self._J.copy()
+
+    def ee_pose(self, q=None) -> np.ndarray:
+        """EE pose (4x4, world) at ``q`` or the live state, from the controller's kinematics."""
+        q = self._resolve_q(q)
+        self._update_kinematics(q)
+        T = np.eye(4)
+        T[:3, :3] = self._rot
+        T[:3, 3] = self._pos
+        return T
+
+    def _resolve_q(self, q) -> np.ndarray:
+        if q is None:
+            return self.arm.env.data.qpos[self._qpos_idx].copy()
+        if isinstance(q, (str, bytes)):
+            raise TypeError(f"q must be an array of {self.dof} joint values")
+        arr = np.array(q, dtype=float)
+        if arr.shape != (self.dof,):
+            raise ValueError(f"q must have shape ({self.dof},), got {arr.shape}")
+        if not np.isfinite(arr).all():
+            raise ValueError(f"q contains NaN or inf: {arr}")
+        return arr
+
+    # ------------------------------------------------------------------ bounds
+    def _bounds(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Stacked box ``[ub; -lb]``, which entries come from position limits, and ``[q; -q]``."""
+        if dt != self._dt_cached:
+            vel = self._vmax
+            if self.config.max_joint_step is not None:
+                vel = np.minimum(vel, self.config.max_joint_step / dt)
+            self._vel2 = np.vstack((vel, vel))
+            self._dt_cached = dt
+        q_signed = self._sign * q
+        room = self._limits - q_signed  # [upper - q; q - lower], clamped at zero below
+        np.maximum(room, 0.0, out=room)
+        pos = room / dt
+        if self.config.brake_at_limits:
+            # Largest v with v*dt + v²/(2a) <= room, written without cancellation.
+            brake = (2.0 * room) / (np.sqrt(dt * dt + room * self._two_over_acc) + dt)
+            np.minimum(pos, brake, out=pos)
+        pos *= _SHRINK
+        box = np.minimum(self._vel2, pos)
+        return box, pos < self._vel2, q_signed
+
+    def velocity_bounds(self, dt: float, q=None) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) joint-velocity box the QP uses at ``q`` (default: live) for ``dt``."""
+        dt = check.positive(dt, "dt")
+        q = self._resolve_q(q)
+        box, _, _ = self._bounds(q, dt)
+        return -box[1], box[0].copy()
+
+    # ------------------------------------------------------------------ one step
+    def step(self, twist, dt: float, frame: str = "world", q=None) -> CartesianStepResult:
+        """One control step toward ``twist`` [v; ω] over ``dt`` seconds, from ``q`` or live.
+
+        ``frame="world"`` takes the twist in world axes, ``"hand"`` in the EE's own axes; the
+        linear part is the velocity of the EE point either way. Nothing is applied to the
+        robot; send ``result.q_next`` / ``result.qd`` to it yourself.
+        """
+        v = check.twist(twist)
+        dt = check.positive(dt, "dt")
+        frame = check.choice(frame, "frame", FRAMES)
+        q = self._resolve_q(q)
+        self._update_kinematics(q)
+        return self._solve(v, dt, frame, q)
+
+    def _solve(self, v: np.ndarray, dt: float, frame: str, q: np.ndarray) -> CartesianStepResult:
+        J, rot, w = self._J, self._rot, self._weights
+        hand = frame == "hand"
+        v_world = np.concatenate((rot @ v[:3], rot @ v[3:])) if hand else v
+        Jw = J * self._weights_col
+        vw = v_world * w
+        H = Jw.T @ Jw
+        H += self._damping
+        g = -(Jw.T @ vw)
+        box, from_pos, q_signed = self._bounds(q, dt)
+        upper = box[0]
+        lower = -box[1]
+        x, status = self._solver.solve(H, g, lower, upper)
+        qd = np.minimum(np.maximum(x, lower), upper)
+        q_next = q + qd * dt
+        outside = self._sign * q_next > np.maximum(self._limits, q_signed)
+        if outside.any():  # rounding beat the ulp margin: hold those joints (exactly safe)
+            joints = outside.any(axis=0)
+            logger.debug("holding joints %s to keep q_next inside limits", np.flatnonzero(joints))
+            qd[joints] = 0.0
+            q_next = q + qd * dt
+
+        achieved_world = J @ qd
+        denom = float(vw @ vw)
+        fraction = float(vw @ (achieved_world * w)) / denom if denom > 0.0 else 1.0
+        error_world = v_world - achieved_world
+        if hand:
+            achieved = np.concatenate((rot.T @ achieved_world[:3], rot.T @ achieved_world[3:]))
+            error = np.concatenate((rot.T @ error_world[:3], rot.T @ error_world[3:]))
+        else:
+            achieved, error = achieved_world, error_world
+
+        limiting = None
+        hit_upper = qd == upper
+        hit_lower = qd == lower
+        if (hit_upper | hit_lower).any():
+            # A bound binds when the objective's gradient pushes the joint through it.
+            grad = H @ qd + g
+            gtol = 1e-9 * float(np.abs(g).max())
+            bind_upper = hit_upper & (grad < -gtol)
+            bind_lower = hit_lower & (grad > gtol)
+            if (bind_upper & from_pos[0]).any() or (bind_lower & from_pos[1]).any():
+                limiting = LIMIT_JOINT
+            elif bind_upper.any() or bind_lower.any():
+                limiting = LIMIT_VELOCITY
+        result = CartesianStepResult(qd, q_next, achieved, error, fraction, limiting, status)
+        self.last_result = result
+        return result

@@ -206,6 +206,11 @@ class ExecutionContext(Protocol):
         """True while the E-stop is engaged: no command moves an arm."""
         ...
 
+    @property
+    def background_running(self) -> bool:
+        """True while a background loop thread ticks the context independently of callers."""
+        ...
+
     def estop(self, reason: str = "E-stop") -> None:
         """Stop every arm now and refuse motion until ``clear_estop`` (any thread)."""
         ...

@@ -637,3 +637,14 @@ def test_seed_example_with_the_franka_factory_and_a_tcp_offset(panda_dir):
     moved = controller.move(np.array([0, 0, -0.05, 0, 0, 0]), dt=0.008, max_distance=0.05)
     assert moved.success
     np.testing.assert_allclose(arm.get_ee_pose()[:3, 3] - start[:3, 3], [0, 0, -0.05], atol=2e-4)
+
+
+def test_steps_within_counts_whole_periods_and_logs_under_the_package():
+    from mj_manipulator.control.cartesian import motions, step, steps_within
+
+    assert steps_within(0.3, 0.1) == 3  # 0.3 / 0.1 is 2.9999999999999996 in floating point
+    assert steps_within(0.0149, 0.01) == 1
+    assert steps_within(1e-6, 0.01) == 1  # at least one step
+    # Scripts listen on "mj_manipulator.control.cartesian"; the split modules log below it.
+    for module in (step, motions):
+        assert module.logger.name.startswith("mj_manipulator.control.cartesian.")

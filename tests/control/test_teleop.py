@@ -494,3 +494,26 @@ def test_inputs_are_validated(robot):
         TeleopConfig(linear_speed=0.0)
     with pytest.raises(ValueError, match="twist_timeout"):
         TeleopConfig(twist_timeout=-1.0)
+
+
+def test_public_names_keep_their_import_paths():
+    import mj_manipulator.control.teleop as control_teleop
+    import mj_manipulator.teleop as facade
+
+    for name in facade.__all__:
+        assert getattr(facade, name) is getattr(control_teleop, name)
+    assert control_teleop.RECORDING_FORMAT == RECORDING_FORMAT
+
+
+def test_drift_reference_pulls_back_and_reanchors():
+    from mj_manipulator.control.teleop.shaping import DriftReference
+
+    ref = DriftReference()
+    T = make_pose(np.eye(3), [0.4, 0.0, 0.3])
+    np.testing.assert_array_equal(ref.correction(T), np.zeros(6))  # first call anchors
+    ref.advance(np.array([0.1, 0, 0, 0, 0, 0]), 0.01)  # reference 1 mm ahead along x
+    pull = ref.correction(T)
+    np.testing.assert_allclose(pull, [5.0 * 0.001, 0, 0, 0, 0, 0], atol=1e-12)
+    far = make_pose(np.eye(3), [0.5, 0.0, 0.3])
+    np.testing.assert_array_equal(ref.correction(far), np.zeros(6))  # too far: re-anchored
+    np.testing.assert_array_equal(ref.pose, far)

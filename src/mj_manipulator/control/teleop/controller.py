@@ -42,6 +42,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 logger = logging.getLogger(__name__)
 
+#: One step's command: next joint positions, joint velocities and the resulting state.
+_Command = tuple[np.ndarray, np.ndarray, TeleopState]
+
 
 class TeleopController(TeleopInputs):
     """Teleoperates one arm through a SimContext (kinematic or physics) or HardwareContext.
@@ -169,6 +172,7 @@ class TeleopController(TeleopInputs):
         self._last_time = None
         self._controller.reset()
 
+    # ------------------------------------------------------------------ recording
     def recording_metadata(self) -> dict[str, Any]:
         """Metadata describing this controller, for :func:`save_recording`."""
         return {
@@ -288,7 +292,7 @@ class TeleopController(TeleopInputs):
         self._ang_ramp.reset()
         self._shaper.reset()
 
-    def _twist_step(self, twist: np.ndarray, frame: str, dt: float):
+    def _twist_step(self, twist: np.ndarray, frame: str, dt: float) -> _Command:
         """Shape the input twist (caps, then a jerk-limited rate limit) and solve the QP."""
         T_cmd = self.arm.forward_kinematics(self._q_cmd)
         if frame == "hand":
@@ -333,7 +337,7 @@ class TeleopController(TeleopInputs):
                 return np.asarray(solutions[0], dtype=float)
         return None
 
-    def _pose_step(self, pose: np.ndarray, version: int, dt: float):
+    def _pose_step(self, pose: np.ndarray, version: int, dt: float) -> _Command:
         """IK goal for a new target, then one speed-limited joint step toward it."""
         self._ref.clear()
         hold = (self._q_cmd, np.zeros_like(self._q_cmd))
@@ -367,7 +371,15 @@ class TeleopController(TeleopInputs):
         return q_next, qd, TeleopState.TRACKING
 
     # ------------------------------------------------------------------ safety
-    def _apply_safety(self, q_prev, q_next, qd, state: TeleopState, mode: SafetyMode):
+    def _apply_safety(
+        self,
+        q_prev: np.ndarray,
+        q_next: np.ndarray,
+        qd: np.ndarray,
+        state: TeleopState,
+        mode: SafetyMode,
+    ) -> _Command:
+        """The command itself, or (REJECT) a hold before a step into a collision."""
         if mode is SafetyMode.REJECT:
             if not self._gate_ready:
                 self._gate.reset(q_prev)
@@ -398,7 +410,16 @@ class TeleopController(TeleopInputs):
         self._gate_ready = False  # what the arm holds changed
 
     # ------------------------------------------------------------------ frames
-    def _make_frame(self, q_meas, q_next, pose, twist, frame, state) -> TeleopFrame:
+    def _make_frame(
+        self,
+        q_meas: np.ndarray,
+        q_next: np.ndarray,
+        pose: np.ndarray | None,
+        twist: np.ndarray | None,
+        frame: str,
+        state: TeleopState,
+    ) -> TeleopFrame:
+        """The recording frame of this step."""
         gripper = self.arm.gripper
         return TeleopFrame(
             time=float(self.ctx.time),

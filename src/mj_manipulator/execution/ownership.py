@@ -50,11 +50,11 @@ class OwnershipRegistry:
     def acquire(
         self,
         name: str,
-        level: OwnerLevel,
+        level: int,
         token: object,
         on_preempt: Callable[[], None] | None = None,
     ) -> bool:
-        """Try to take ``name`` at ``level`` for ``token``; True on success."""
+        """Try to take ``name`` at ``level`` (an ``OwnerLevel``) for ``token``; True on success."""
         preempted = None
         with self._lock:
             self._check(name)

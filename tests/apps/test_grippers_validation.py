@@ -15,7 +15,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from mj_manipulator.apps import gripper_validation as gv
 from mj_manipulator.apps.gripper_validation import (
     BareGripperScene,
     geom_support,
@@ -25,6 +24,7 @@ from mj_manipulator.apps.gripper_validation import (
     measure_gripper_geometry,
     register_gripper_setup,
     sample_template_poses,
+    setups,
     validate_gripper,
 )
 from mj_manipulator.core.transforms import make_pose, rotation_about
@@ -94,7 +94,7 @@ def test_unknown_gripper_lists_the_known_ones():
 
 
 def test_register_rejects_duplicates_and_accepts_new_names(monkeypatch):
-    monkeypatch.setattr(gv, "_SETUPS", dict(gv._SETUPS))
+    monkeypatch.setattr(setups, "_SETUPS", dict(setups._SETUPS))
     copy = dataclasses.replace(get_gripper_setup("franka"), name="franka_copy")
     with pytest.raises(ValueError, match="already registered"):
         register_gripper_setup(get_gripper_setup("franka"))

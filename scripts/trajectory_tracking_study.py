@@ -25,9 +25,13 @@ only while the actuator force is inside its limits; a saturated actuator with a 
 2 can lock into a force-limit limit cycle.
 
 Writes ``<out>/tracking_<robot>.csv`` (t from the first command in s, q_cmd_1..n, q_act_1..n in
-rad) and ``<out>/tracking_<robot>.png``: one panel per joint with the command (blue) and the
-measurement (orange) in rad, then one panel with every joint's error in deg (joint 1 blue,
-2 orange, 3 green, 4 red, 5 purple, 6 brown, 7 pink), against time in s.
+rad) and ``<out>/tracking_<robot>.png`` (matplotlib, the ``plots`` extra): one panel per joint
+with the command (solid blue) and the measurement (dashed orange) in rad, then one panel with
+every joint's tracking error in deg (one colour and line style per joint), against time in s;
+a dotted vertical line marks the end of the motion.
+
+Set ``MENAGERIE_ROOT`` to a MuJoCo Menagerie checkout (or let mujoco-menagerie download the
+models).
 
     uv run python scripts/trajectory_tracking_study.py --robot franka
     uv run python scripts/trajectory_tracking_study.py --robot iiwa14 --seed 3 --out out/
@@ -40,17 +44,19 @@ import importlib
 import itertools
 import logging
 import math
-import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
-from mj_manipulator.apps.plotting import BLUE, ORANGE, PALETTE, Series, plot_panels, write_png
 from mj_manipulator.core.transforms import make_pose, rotation_about
 from mj_manipulator.execution.sim_context import SimContext, SimContextConfig
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 ROBOTS = {
     "franka": ("mj_manipulator.demos.franka_setup", "build_franka_robot"),
@@ -333,17 +339,71 @@ def write_csv(path: Path, log: TrackingLog, joint_names: list[str]) -> None:
     np.savetxt(path, table, delimiter=",", header=",".join(header), comments="", fmt="%.9g")
 
 
-def write_plot(path: Path, log: TrackingLog) -> None:
-    """One panel per joint (command blue, measured orange), then all errors in degrees."""
-    panels = [
-        [Series(log.t, log.q_cmd[:, j], BLUE), Series(log.t, log.q_act[:, j], ORANGE)]
-        for j in range(log.q_cmd.shape[1])
-    ]
+#: Line styles of the per-joint error curves (cycled together with the colour cycle).
+ERROR_STYLES = ("-", "--", "-.", ":")
+
+
+def plot_tracking(log: TrackingLog, joint_names: list[str], robot: str = "robot") -> Figure:
+    """Figure with one panel per joint (command vs measurement, rad) and one of the errors (deg).
+
+    Drawn on matplotlib's Agg canvas (no display needed). Commanded curves are solid blue,
+    measured ones dashed orange; the error panel gives each joint its own colour and style.
+    """
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+        from matplotlib.gridspec import GridSpec
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "the tracking plot needs matplotlib: pip install 'mj-manipulator[plots]'"
+        ) from exc
+    n = log.q_cmd.shape[1]
+    if len(joint_names) != n:
+        raise ValueError(f"joint_names has {len(joint_names)} names for {n} joints")
+    columns = 2
+    rows = math.ceil(n / columns) + 1
+    figure = Figure(figsize=(12.0, 2.6 * rows), layout="constrained")
+    FigureCanvasAgg(figure)
+    grid = GridSpec(rows, columns, figure=figure)
+    figure.suptitle(f"{robot}: commanded vs measured joint positions")
+    for j, joint in enumerate(joint_names):
+        ax = figure.add_subplot(grid[j // columns, j % columns])
+        ax.plot(log.t, log.q_cmd[:, j], color="tab:blue", linestyle="-", label="commanded")
+        ax.plot(log.t, log.q_act[:, j], color="tab:orange", linestyle="--", label="measured")
+        _mark_motion_end(ax, log.motion_end)
+        ax.set_title(joint)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("position (rad)")
+        ax.legend(loc="best", fontsize="small")
+        ax.grid(True, alpha=0.3)
+    ax = figure.add_subplot(grid[rows - 1, :])
     err_deg = np.degrees(log.q_cmd - log.q_act)
-    panels.append(
-        [Series(log.t, err_deg[:, j], PALETTE[j % len(PALETTE)]) for j in range(err_deg.shape[1])]
-    )
-    write_png(path, plot_panels(panels, width=1000, panel_height=110))
+    colours = [f"C{k}" for k in range(10)]
+    for j, joint in enumerate(joint_names):
+        ax.plot(
+            log.t,
+            err_deg[:, j],
+            color=colours[j % len(colours)],
+            linestyle=ERROR_STYLES[j % len(ERROR_STYLES)],
+            label=joint,
+        )
+    _mark_motion_end(ax, log.motion_end)
+    ax.set_title("tracking error (commanded - measured)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("error (deg)")
+    ax.legend(loc="best", fontsize="small", ncol=min(n, 4))
+    ax.grid(True, alpha=0.3)
+    return figure
+
+
+def _mark_motion_end(ax, t_end: float) -> None:
+    ax.axvline(t_end, color="0.4", linestyle=":", linewidth=1.0, label="end of motion")
+
+
+def write_plot(path: Path, log: TrackingLog, joint_names: list[str], robot: str = "robot") -> None:
+    """Save :func:`plot_tracking` as a PNG."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    plot_tracking(log, joint_names, robot).savefig(path, dpi=100)
 
 
 def _ms(seconds: float) -> str:
@@ -418,7 +478,6 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING)
     if args.moves < 1:
         parser.error("--moves must be >= 1")
-    os.environ.setdefault("MENAGERIE_ROOT", "/work/shared/menagerie")
 
     robot = build_robot(args.robot, args.seed, args.timestep)
     arm_name = next(iter(robot.arms))
@@ -440,7 +499,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote {csv_path}")
     if not args.no_plot:
         png_path = args.out / f"tracking_{args.robot}{suffix}.png"
-        write_plot(png_path, log)
+        write_plot(png_path, log, joint_names, args.robot)
         print(f"wrote {png_path}")
     return 0
 

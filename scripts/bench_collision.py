@@ -13,16 +13,21 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import sys
 import time
 
 import fcl
 import mujoco
 import numpy as np
+from tqdm import tqdm
 
 from mj_manipulator.collision.checker import CollisionChecker
 from mj_manipulator.collision.continuous import ContinuousCollisionChecker, fcl_geometry
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.world.menagerie import menagerie_scene
+
+#: Progress bars go to stderr and switch themselves off when it is not a terminal.
+PROGRESS = {"file": sys.stderr, "disable": None, "leave": False}
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
 
@@ -212,6 +217,7 @@ def compare_with_fcl_ccd(model: mujoco.MjModel, rng, segments: int, pieces: int 
     lo, hi = model.jnt_range[:7, 0], model.jnt_range[:7, 1]
     tally = {name: [0, 0, 0.0] for name in [*requests, "certificate"]}  # misses, false, time
     colliding = done = 0
+    bar = tqdm(total=segments, desc="CCD segments", unit="segment", **PROGRESS)
     while done < segments:
         q0 = np.clip(home + rng.normal(0.0, 0.5, 7), lo, hi)
         if not checker.is_valid(q0):
@@ -220,6 +226,7 @@ def compare_with_fcl_ccd(model: mujoco.MjModel, rng, segments: int, pieces: int 
         truth = any(not checker.is_valid(q0 + s * (q1 - q0)) for s in np.linspace(0.0, 1.0, 1001))
         colliding += truth
         done += 1
+        bar.update()
         for name, request in requests.items():
             start = time.perf_counter()
             hit = fcl_ccd_segment(checker, objects, q0, q1, request, pieces)
@@ -231,6 +238,7 @@ def compare_with_fcl_ccd(model: mujoco.MjModel, rng, segments: int, pieces: int 
         tally["certificate"][2] += time.perf_counter() - start
         tally["certificate"][0] += truth and not flagged
         tally["certificate"][1] += flagged and not truth
+    bar.close()
     print(
         f"\n{segments} random segments ({colliding} colliding per 1001-sample MuJoCo check); "
         f"fcl.continuousCollide on {pieces} linear pieces per segment vs the certificate:"

@@ -16,6 +16,9 @@ on fresh contexts (the machine may be shared: the table shows every round and th
     uv run python scripts/bench_execution.py --part carry --seeds 5
     uv run python scripts/bench_execution.py --part ticks --rounds 3
 
+Set ``MENAGERIE_ROOT`` to a MuJoCo Menagerie checkout (or let mujoco-menagerie download the
+models). Progress bars go to stderr when it is a terminal.
+
 Diagnosis flags (not the shipped setup): ``--palm-clearance M`` overrides the grasp templates'
 palm clearance, ``--timestep S`` the physics timestep; docs/execution.md explains why.
 """
@@ -32,10 +35,13 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from tqdm import tqdm
 
 from mj_manipulator.core.transforms import pose_inverse, rotation_log
 from mj_manipulator.skills import primitives
 
+#: Progress bars go to stderr and switch themselves off when it is not a terminal.
+PROGRESS = {"file": sys.stderr, "disable": None, "leave": False}
 ROBOTS = {
     "franka": ("mj_manipulator.demos.franka_setup", "build_franka_robot", "Franka hand"),
     "iiwa14": ("mj_manipulator.demos.iiwa14_setup", "build_iiwa14_robot", "Robotiq 2F-85"),
@@ -240,16 +246,15 @@ def run_carry(
     )
     for name in names:
         robot = build_robot(name, seeds[0], timestep)
-        for seed in seeds:
+        for seed in tqdm(seeds, desc=f"carry {name}", unit="seed", **PROGRESS):
             trial = carry_trial(robot, name, seed, distance, palm_clearance)
             trials.append(trial)
-            print(
+            tqdm.write(
                 f"{name:<8}{seed:>5}{'yes' if trial.picked else 'no':>8}"
                 f"{'yes' if trial.held_after else 'no':>6}{trial.end_shift_mm:>8.2f}"
                 f"{trial.max_shift_mm:>8.2f}{trial.end_rotation_deg:>8.2f}"
                 f"{trial.path_length:>8.2f}{trial.peak_ee_speed:>7.2f}"
-                f"{trial.tick_wall_p95_ms:>9.2f}{trial.tick_cpu_p95_ms:>8.2f}  {trial.reason}",
-                flush=True,
+                f"{trial.tick_wall_p95_ms:>9.2f}{trial.tick_cpu_p95_ms:>8.2f}  {trial.reason}"
             )
     return trials
 
@@ -331,7 +336,8 @@ def run_ticks(
         trajectories = _tick_trajectories(robot, arm_name)
         for physics in (True, False):
             summary = TickSummary(name, "physics" if physics else "kinematic")
-            for _ in range(rounds):
+            mode = "physics" if physics else "kinematic"
+            for _ in tqdm(range(rounds), desc=f"ticks {name} {mode}", unit="round", **PROGRESS):
                 robot.home_now()
                 with robot.session(physics=physics) as ctx:
                     meter = TickMeter(ctx)
@@ -409,7 +415,6 @@ def main(argv: list[str] | None = None) -> int:
     if not args.carry_distance > 0:
         parser.error("--carry-distance must be > 0")
     logging.basicConfig(level=logging.ERROR)
-    os.environ.setdefault("MENAGERIE_ROOT", "/work/shared/menagerie")
     names = list(ROBOTS) if args.robot == "all" else [args.robot]
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 

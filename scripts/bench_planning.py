@@ -2,12 +2,15 @@
 
 Usage::
 
-    export MENAGERIE_ROOT=$(realpath ../shared/menagerie)
+    export MENAGERIE_ROOT=/path/to/mujoco_menagerie
+    export MBM_ROOT=/path/to/mbm_panda                     # or pass --mbm-root
     uv run python scripts/bench_planning.py --quick         # a few problems per part
     uv run python scripts/bench_planning.py                 # everything (minutes)
+    uv run python scripts/bench_planning.py --skip-mbm      # part b only, no MBM folder needed
     uv pip install ompl                                      # optional, for the comparison
 
-Part a reads ``/work/shared/benchmarks/mbm_panda/<scenario>_panda/{scene,request}NNNN.yaml``
+Part a reads ``<MBM folder>/<scenario>_panda/{scene,request}NNNN.yaml``, the MotionBenchMaker
+Panda problems; the folder is ``--mbm-root`` or the ``MBM_ROOT`` environment variable
 (MoveIt YAML; a tiny parser for that fixed format lives below, so PyYAML is not needed),
 turns the obstacles into static MuJoCo geoms around the Menagerie Panda (base at the
 origin, fingers fully open: see FINGER_OPENING), checks start and goal with our collision
@@ -27,6 +30,7 @@ Every number printed is a median unless stated; times are wall-clock on this mac
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 import time
@@ -34,6 +38,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from tqdm import tqdm
 
 from mj_manipulator.arms.franka import (
     add_franka_ee_site,
@@ -45,8 +50,11 @@ from mj_manipulator.planning.arm_planner import planning_context
 from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_file
 
-MBM_ROOT = Path("/work/shared/benchmarks/mbm_panda")
+#: Environment variable naming the MotionBenchMaker Panda folder (when --mbm-root is not given).
+MBM_ROOT_VARIABLE = "MBM_ROOT"
 SCENARIOS = ("table_pick", "box", "cage")
+#: Progress bars go to stderr and switch themselves off when it is not a terminal.
+PROGRESS = {"file": sys.stderr, "disable": None, "leave": False, "unit": "problem"}
 PANDA_READY = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785])
 #: Finger joint value for the MBM robot (m per finger). The benchmark's robot has its fingers
 #: 6.5 cm apart (0.0325); the Menagerie fingers are bulkier, so at 0.0325 most grasp goals of
@@ -282,16 +290,21 @@ def check_cost(env: Environment, arm, n: int = 400) -> tuple[float, float]:
 def run_mbm(args) -> None:
     """MotionBenchMaker problems: ours vs OMPL RRT-Connect on the same checker."""
     use_ompl = ompl_available() and not args.no_ompl
-    print(f"== MotionBenchMaker Panda ({MBM_ROOT}); timeout {args.timeout} s; OMPL: {use_ompl}")
+    print(
+        f"== MotionBenchMaker Panda ({args.mbm_root}); timeout {args.timeout} s; OMPL: {use_ompl}"
+    )
     all_ours, all_ompl, pairs, search_pairs = [], [], [], []
     costs = []
     for scenario in args.scenarios:
-        folder = MBM_ROOT / f"{scenario}_panda"
+        folder = args.mbm_root / f"{scenario}_panda"
         requests = sorted(folder.glob("request*.yaml"))[: args.problems]
+        if not requests:
+            print(f"-- {scenario}: no request*.yaml in {folder}")
+            continue
         ours_t, ours_len, ompl_t, ompl_len = [], [], [], []
         ours_ok = ompl_ok = invalid = cert_fail = 0
         checks, queries, search_t, phases = [], [], [], []
-        for k, req in enumerate(requests):
+        for k, req in enumerate(tqdm(requests, desc=scenario, **PROGRESS)):
             env = mbm_env(folder / req.name.replace("request", "scene"))
             arm = create_franka_arm(env, with_ik="none")
             start, goal = mbm_request(req)
@@ -337,7 +350,7 @@ def run_mbm(args) -> None:
                 if r.success:
                     search_pairs.append((r.stats["search_time"], dt))
             if args.verbose:
-                print(f"  {scenario}/{req.stem}: {r}")
+                tqdm.write(f"  {scenario}/{req.stem}: {r}")
         n_valid = len(requests) - invalid
         print(f"-- {scenario}: {len(requests)} problems, {n_valid} valid under our geometry")
         print("   " + _summary("ours", ours_t, ours_ok, n_valid, ours_len))
@@ -439,7 +452,7 @@ def run_worktop(args) -> None:
     print(f"collision check cost: is_valid {cost[0]:.1f} µs, raw {cost[1]:.1f} µs")
     for name in ("plan_to_configuration", "plan_to_pose"):
         times, lengths, ok = [], [], 0
-        for k, (T, q) in enumerate(problems):
+        for k, (T, q) in enumerate(tqdm(problems, desc=name, **PROGRESS)):
             arm.set_joint_positions(PANDA_READY)
             if name == "plan_to_configuration":
                 r = arm.plan_to_configuration(q, seed=k, **args.options)
@@ -450,7 +463,7 @@ def run_worktop(args) -> None:
             if r.success:
                 lengths.append(r.path_length)
             if args.verbose:
-                print(f"  {name} #{k}: {r}")
+                tqdm.write(f"  {name} #{k}: {r}")
         target = 30.0 if name == "plan_to_configuration" else 50.0
         earlier = 260.0 if name == "plan_to_configuration" else 390.0
         print("   " + _summary(name, times, ok, len(problems), lengths))
@@ -474,7 +487,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-worktop", action="store_true")
     parser.add_argument("--step-size", type=float, default=None, help="override step_size")
     parser.add_argument("--verbose", action="store_true")
+    parser.add_argument(
+        "--mbm-root",
+        type=Path,
+        default=None,
+        help=f"MotionBenchMaker Panda folder (default: ${MBM_ROOT_VARIABLE})",
+    )
     args = parser.parse_args(argv)
+    if args.mbm_root is None and os.environ.get(MBM_ROOT_VARIABLE):
+        args.mbm_root = Path(os.environ[MBM_ROOT_VARIABLE])
+    if not args.skip_mbm:
+        if args.mbm_root is None:
+            parser.error(
+                f"part a needs the MBM folder: --mbm-root, ${MBM_ROOT_VARIABLE} or --skip-mbm"
+            )
+        if not args.mbm_root.is_dir():
+            parser.error(f"no MBM folder at {args.mbm_root}")
     if args.quick:
         args.problems = min(args.problems, 6)
         args.worktop_problems = min(args.worktop_problems, 6)

@@ -5,7 +5,9 @@
     uv run python scripts/bench_recycling.py --robots franka --seeds 3 --json out.json
 
 Prints one row per run and a summary table with totals, crashes and the median wall time
-per can (the headless run, robot construction included).
+per can (the headless run, robot construction included); a progress bar over the runs goes
+to stderr when it is a terminal. Set ``MENAGERIE_ROOT`` to a MuJoCo Menagerie checkout (or let
+mujoco-menagerie download the models).
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import json
 import logging
 import statistics
 import sys
+
+from tqdm import tqdm
 
 from mj_manipulator.apps.cli import run_scenario
 
@@ -31,20 +35,26 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.ERROR)
     mode = "kinematic" if args.kinematic else "physics"
     rows, reports = [], []
-    for robot in args.robots:
-        for seed in range(args.first_seed, args.first_seed + args.seeds):
+    runs = [
+        (robot, seed)
+        for robot in args.robots
+        for seed in range(args.first_seed, args.first_seed + args.seeds)
+    ]
+    with tqdm(total=len(runs), unit="run", file=sys.stderr, disable=None, leave=False) as bar:
+        for robot, seed in runs:
+            bar.set_description(f"{robot} seed {seed}")
             report = run_scenario(
                 robot, "recycling", "sort_all", physics=not args.kinematic, seed=seed
             )
             reports.append(report.to_dict())
             per_can = report.wall_time / max(1, report.total)
             rows.append((robot, seed, report.placed, report.total, report.error, per_can))
-            print(
+            tqdm.write(
                 f"{robot:<8} {mode:<9} seed {seed:>3}: {report.placed}/{report.total} in the tote, "
                 f"{per_can:.2f} s/can, {len(report.failures)} failed attempts"
-                + (f", CRASH {report.error}" if report.error else ""),
-                flush=True,
+                + (f", CRASH {report.error}" if report.error else "")
             )
+            bar.update()
     print()
     print(f"{'robot':<8} {'mode':<9} {'runs':>4} {'placed':>9} {'crashes':>7} {'median s/can':>12}")
     for robot in args.robots:

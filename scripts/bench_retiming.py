@@ -11,12 +11,17 @@ the TOPP-RA slow-down factor, and the duration ratio against stopping at every w
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
+from tqdm import tqdm
 
 from mj_manipulator.core.config import KinematicLimits
 from mj_manipulator.trajectory.trajectory import Trajectory, retime_path
+
+#: Progress bars go to stderr and switch themselves off when it is not a terminal.
+PROGRESS = {"file": sys.stderr, "disable": None, "leave": False}
 
 LIMITS = KinematicLimits(
     velocity=np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]) / 2,
@@ -85,7 +90,9 @@ def main() -> None:
     print(header)
     for bound in args.deviations:
         times, v_ratio, a_ratio, deviation, scales, speedup = [], 0.0, 0.0, 0.0, [], []
-        for path, stop in zip(paths, naive, strict=True):
+        pairs = zip(paths, naive, strict=True)
+        bar = tqdm(pairs, total=len(paths), desc=f"max_dev {bound:g}", unit="path", **PROGRESS)
+        for path, stop in bar:
             start = time.perf_counter()
             traj = retime_path(path, LIMITS, control_dt=args.control_dt, max_deviation=bound)
             times.append(time.perf_counter() - start)

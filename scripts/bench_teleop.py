@@ -20,14 +20,19 @@ import argparse
 import itertools
 import logging
 import os
+import sys
 import time
 
 import numpy as np
+from tqdm import tqdm
 
 from mj_manipulator.control.cartesian import CartesianController
 from mj_manipulator.control.servo import SpeedProfile, safe_retract, servo_to_pose
 from mj_manipulator.control.teleop import TeleopConfig, TeleopController
 from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about, rotation_log
+
+#: Progress bars go to stderr and switch themselves off when it is not a terminal.
+PROGRESS = {"file": sys.stderr, "disable": None, "leave": False}
 
 SCENE = {"objects": {"can": 1}}
 
@@ -104,7 +109,8 @@ def bench_convergence(robot, physics: bool, n: int, seed: int) -> None:
     arm = robot.arms["franka"]
     rng = np.random.default_rng(seed)
     rows = {"move_to": [], "servo_to_pose": []}
-    for _ in range(n):
+    mode = "physics" if physics else "kinematic"
+    for _ in tqdm(range(n), desc=f"convergence ({mode})", unit="target", **PROGRESS):
         robot.reset(SCENE, seed=0)
         target = _random_target(arm, rng)
         for name in rows:

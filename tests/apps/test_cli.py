@@ -1,6 +1,8 @@
 """python -m mj_manipulator: flags, messages for unknown names, headless runs and reports."""
 
+import io
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -101,3 +103,36 @@ def test_a_broken_scenario_file_is_an_error_not_a_crash(tmp_path, capsys):
     assert main(["--scenario", str(bad), "--run", "sort_all"]) == 2
     err = capsys.readouterr().err
     assert "broken.py" in err and "boom" in err
+
+
+def test_headless_run_prints_a_line_per_placed_object(capsys, panda_dir):
+    argv = ["--scenario", PAIR, "--run", "sort_all", "--kinematic", "--seed", "7"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    lines = [line for line in out.splitlines() if line.startswith("placed ")]
+    assert len(lines) == 2, out
+    for k, line in enumerate(lines, start=1):
+        match = re.fullmatch(r"placed (can_\d+) in yellow_tote_0 \((\d)/2, (\d+\.\d) s\)", line)
+        assert match is not None, line
+        assert int(match.group(2)) == k
+    assert lines[0].split()[1] != lines[1].split()[1]
+    assert out.index(lines[-1]) < out.index("verified in place: 2/2")
+
+
+def test_placement_printer_counts_places_only():
+    from mj_manipulator.apps.progress import PlacementPrinter
+    from mj_manipulator.skills.primitive_types import PrimitiveResult
+
+    out = io.StringIO()
+    now = iter([10.0, 11.23])
+    printer = PlacementPrinter(3, out, clock=lambda: next(now))
+    printer(PrimitiveResult(True, "pickup", object_name="can_0"))
+    printer(PrimitiveResult(True, "place", "can_0", destination="tote_0"))
+    printer(PrimitiveResult(False, "place", "can_1", destination="tote_0", reason="no IK"))
+    printer(PrimitiveResult(True, "go_home"))
+    assert out.getvalue().splitlines() == [
+        "placed can_0 in tote_0 (1/3, 1.2 s)",
+        "could not place can_1 in tote_0: no IK",
+    ]
+    with pytest.raises(ValueError, match="total"):
+        PlacementPrinter(-1)

@@ -98,3 +98,25 @@ def test_short_recycling_run_on_each_robot(robot, iiwa14_dir, robotiq_2f85_dir, 
     report = run_scenario(robot, PAIR, "sort_all", physics=True, seed=1)
     assert report.error is None
     assert report.placed == report.total == 2, report.to_text()
+
+
+def test_result_listeners_hear_every_finished_primitive(franka):
+    franka.reset(SCENE, seed=0)
+    heard = []
+
+    def broken(result):
+        raise RuntimeError("listener bug")
+
+    franka.add_result_listener(broken)
+    franka.add_result_listener(heard.append)
+    try:
+        with franka.session(physics=False):
+            assert franka.go_home()
+    finally:
+        franka.remove_result_listener(broken)
+        franka.remove_result_listener(heard.append)
+    assert [r.primitive for r in heard] == ["go_home"]
+    assert heard[0] is franka.last_result is franka.history[-1]
+    franka.remove_result_listener(heard.append)  # removing twice is fine
+    with pytest.raises(TypeError, match="listener"):
+        franka.add_result_listener("print")

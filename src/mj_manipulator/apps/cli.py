@@ -8,8 +8,9 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
+from mj_manipulator.apps.progress import PlacementPrinter
 from mj_manipulator.apps.robots import ROBOTS, build_robot, robot_names
 
 logger = logging.getLogger(__name__)
@@ -63,8 +64,14 @@ def run_scenario(
     physics: bool = True,
     seed: int | None = None,
     viewer: str = "none",
+    progress: TextIO | None = None,
 ) -> Any:
-    """Build a robot, run one scenario function to the end and judge the result (RunReport)."""
+    """Build a robot, run one scenario function to the end and judge the result (RunReport).
+
+    With ``progress`` (a text stream) a line is printed there as each place finishes, e.g.
+    ``placed can_2 in yellow_tote_0 (3/5, 5.2 s)`` (objects placed so far of the scene's
+    graspable objects, wall time since the robot was built).
+    """
     from mj_manipulator.scenarios import load_scenario
     from mj_manipulator.skills.run_report import RunReport, failures_of, judge_scene
 
@@ -77,6 +84,12 @@ def run_scenario(
         )
     t0 = time.perf_counter()
     robot = build_robot(robot_name, scenario, seed=seed)
+    printer = None
+    if progress is not None:
+        env = robot.env
+        total = sum(1 for n in env.active_objects() if env.object_type(n).is_graspable)
+        printer = PlacementPrinter(total, progress)
+        robot.add_result_listener(printer)
     result, error = None, None
     with robot.session(physics=physics, viewer=viewer) as ctx:
         sim0 = ctx.time
@@ -89,6 +102,8 @@ def run_scenario(
             ctx.advance(0.5)
         sim_time = ctx.time - sim0
         objects, containers = judge_scene(robot)
+    if printer is not None:
+        robot.remove_result_listener(printer)
     return RunReport(
         robot=robot_name,
         scenario=scenario.name,
@@ -115,6 +130,7 @@ def run_headless(args: argparse.Namespace) -> int:
             physics=not args.kinematic,
             seed=args.seed,
             viewer=args.viewer,
+            progress=sys.stdout,
         )
     except (ValueError, ImportError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -75,8 +75,6 @@ class ManipulationRobot(Protocol):
     grasp_manager: GraspManager
     config: PrimitiveConfig
     rng: np.random.Generator
-    last_result: PrimitiveResult | None
-    history: list[PrimitiveResult]
 
     @property
     def ctx(self) -> ExecutionContext:
@@ -86,6 +84,10 @@ class ManipulationRobot(Protocol):
     @property
     def grasp_source(self) -> CatalogGraspSource:
         """Grasp and placement TSRs for the robot's objects."""
+        ...
+
+    def record_result(self, result: PrimitiveResult) -> None:
+        """Keep a finished primitive's result and pass it to the result listeners."""
         ...
 
     def collision_checker(self, arm_name: str) -> CollisionChecker:

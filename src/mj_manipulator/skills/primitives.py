@@ -430,8 +430,7 @@ def _go_home_quietly(robot: Robot, arm: str | None) -> None:
 def _finish(robot: Robot, result: PrimitiveResult, t0: float, sim0: float) -> PrimitiveResult:
     result.wall_time = time.perf_counter() - t0
     result.sim_time = robot.ctx.time - sim0
-    robot.last_result = result
-    robot.history.append(result)
+    robot.record_result(result)
     return result
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,6 +26,9 @@ if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.world.environment import Environment
 
 logger = logging.getLogger(__name__)
+
+#: Called with every finished primitive's result (see :meth:`RobotBase.add_result_listener`).
+ResultListener = Callable[[PrimitiveResult], None]
 
 
 class RobotBase:
@@ -52,6 +55,7 @@ class RobotBase:
         self.ctx: Any = None
         self.last_result: PrimitiveResult | None = None
         self.history: list[PrimitiveResult] = []
+        self._result_listeners: list[ResultListener] = []
         self._checkers: dict[str, CollisionChecker] = {}
         self._grasp_source: CatalogGraspSource | None = None
 
@@ -106,6 +110,37 @@ class RobotBase:
         """Own the simulation for one primitive (pauses a background loop, if any)."""
         paused = getattr(self._require_ctx(), "paused", None)
         return paused() if paused is not None else contextlib.nullcontext()
+
+    # ------------------------------------------------------------------ results
+    def add_result_listener(self, listener: ResultListener) -> None:
+        """Call ``listener(result)`` with the PrimitiveResult of every primitive that finishes.
+
+        That is every pickup, place and go_home that got as far as trying (including the
+        go_home a failed pickup runs to recover); requests refused up front (nothing held,
+        unknown target) return their result without recording it. Listeners run in the
+        thread that ran the primitive, in the order they were added.
+        """
+        if not callable(listener):
+            raise TypeError(f"listener must be callable, got {type(listener).__name__}")
+        self._result_listeners.append(listener)
+
+    def remove_result_listener(self, listener: ResultListener) -> None:
+        """Stop calling ``listener``; a listener that was never added is ignored."""
+        with contextlib.suppress(ValueError):
+            self._result_listeners.remove(listener)
+
+    def record_result(self, result: PrimitiveResult) -> None:
+        """Keep a finished primitive's result (``last_result``, ``history``); tell the listeners.
+
+        A listener that raises is logged and skipped: reporting never fails a primitive.
+        """
+        self.last_result = result
+        self.history.append(result)
+        for listener in list(self._result_listeners):
+            try:
+                listener(result)
+            except Exception:
+                logger.exception("result listener %r raised", listener)
 
     # ------------------------------------------------------------------ services
     @property

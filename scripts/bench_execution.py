@@ -26,7 +26,6 @@ palm clearance, ``--timestep S`` the physics timestep; docs/execution.md explain
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import math
 import os
@@ -37,15 +36,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm import tqdm
 
+from mj_manipulator.apps.robots import build_robot as build_named_robot
 from mj_manipulator.core.transforms import pose_inverse, rotation_log
 from mj_manipulator.skills import primitives
 
 #: Progress bars go to stderr and switch themselves off when it is not a terminal.
 PROGRESS = {"file": sys.stderr, "disable": None, "leave": False}
-ROBOTS = {
-    "franka": ("mj_manipulator.demos.franka_setup", "build_franka_robot", "Franka hand"),
-    "iiwa14": ("mj_manipulator.demos.iiwa14_setup", "build_iiwa14_robot", "Robotiq 2F-85"),
-}
+#: The bundled robots (``mj_manipulator.apps.robots``) and the gripper each one carries.
+GRIPPERS = {"franka": "Franka hand", "iiwa14": "Robotiq 2F-85"}
 CAN_SCENE = {"objects": {"can": 1}, "fixtures": {}}
 #: Largest allowed change of the can's position in the hand frame (m).
 SLIP_LIMIT = 0.005
@@ -55,8 +53,7 @@ MIN_PATH_LENGTH = 0.5
 
 def build_robot(name: str, seed: int, timestep: float | None = None):
     """Build a bundled robot with one can on the worktop (optionally another physics timestep)."""
-    module_name, factory, _ = ROBOTS[name]
-    robot = getattr(importlib.import_module(module_name), factory)(CAN_SCENE, seed=seed)
+    robot = build_named_robot(name, CAN_SCENE, seed=seed)
     if timestep is not None:
         robot.env.model.opt.timestep = timestep
     return robot
@@ -275,7 +272,7 @@ def summarise_carry(trials: list[CarryTrial], names: list[str]) -> str:
         peaks = [t.max_shift_mm for t in picked if math.isfinite(t.max_shift_mm)]
         paths = [t.path_length for t in picked if t.path_length > 0]
         lines.append(
-            f"{name:<8}{ROBOTS[name][2]:<15}{len(picked):>5}/{len(mine):<2}"
+            f"{name:<8}{GRIPPERS[name]:<15}{len(picked):>5}/{len(mine):<2}"
             f"{len(carried):>6}/{len(picked):<2}{len(slips):>7}"
             f"{max(ends, default=math.nan):>12.2f}{max(peaks, default=math.nan):>13.2f}"
             f"{min(paths, default=math.nan):>12.2f}"
@@ -395,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the carry test and/or the tick-cost benchmark and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--part", choices=("all", "carry", "ticks"), default="all")
-    parser.add_argument("--robot", choices=("all", *ROBOTS), default="all")
+    parser.add_argument("--robot", choices=("all", *GRIPPERS), default="all")
     parser.add_argument("--seeds", type=int, default=20, help="carry trials per gripper")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--carry-distance", type=float, default=0.35, help="m, straight line")
@@ -415,7 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.carry_distance > 0:
         parser.error("--carry-distance must be > 0")
     logging.basicConfig(level=logging.ERROR)
-    names = list(ROBOTS) if args.robot == "all" else [args.robot]
+    names = list(GRIPPERS) if args.robot == "all" else [args.robot]
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
     if args.part in ("all", "carry"):

@@ -40,7 +40,6 @@ models).
 from __future__ import annotations
 
 import argparse
-import importlib
 import itertools
 import logging
 import math
@@ -52,16 +51,15 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from mj_manipulator.apps.robots import build_robot as build_named_robot
+from mj_manipulator.apps.robots import robot_names
+from mj_manipulator.core.mujoco_model import subtree_bodies
 from mj_manipulator.core.transforms import make_pose, rotation_about
 from mj_manipulator.execution.sim_context import SimContext, SimContextConfig
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-ROBOTS = {
-    "franka": ("mj_manipulator.demos.franka_setup", "build_franka_robot"),
-    "iiwa14": ("mj_manipulator.demos.iiwa14_setup", "build_iiwa14_robot"),
-}
 #: The settling band of the study (deg).
 SETTLE_BAND_DEG = 0.1
 #: How long the final sample is held after the last move (s).
@@ -117,9 +115,7 @@ class ServoSetup:
 # ---------------------------------------------------------------------------- setup
 def build_robot(name: str, seed: int, timestep: float | None = None):
     """Build a bundled robot by name with an empty worktop (optionally another timestep)."""
-    module_name, factory = ROBOTS[name]
-    module = importlib.import_module(module_name)
-    robot = getattr(module, factory)({"objects": {}, "fixtures": {}}, seed=seed)
+    robot = build_named_robot(name, {"objects": {}, "fixtures": {}}, seed=seed)
     if timestep is not None:
         robot.env.model.opt.timestep = timestep
     return robot
@@ -143,7 +139,7 @@ def servo_setup(robot, arm_name: str) -> ServoSetup:
     mujoco.mj_fullM(model, scratch, M)
     inertia = M[dofs, dofs]
     root = int(model.jnt_bodyid[arm.joint_ids[0]])
-    subtree = [b for b in range(model.nbody) if _is_descendant(model, b, root)]
+    subtree = subtree_bodies(model, root)
     masses = model.body_mass[subtree]
     share = float(np.sum(masses * model.body_gravcomp[subtree]) / np.sum(masses))
     names = {int(v): k for k, v in vars(mujoco.mjtIntegrator).items() if k.startswith("mjINT_")}
@@ -158,14 +154,6 @@ def servo_setup(robot, arm_name: str) -> ServoSetup:
         timestep=float(model.opt.timestep),
         integrator=integrator.removeprefix("mjINT_").lower(),
     )
-
-
-def _is_descendant(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body > 0:
-        if body == root:
-            return True
-        body = int(model.body_parentid[body])
-    return root == 0
 
 
 def sample_goals(robot, arm_name: str, rng: np.random.Generator, count: int) -> list[np.ndarray]:
@@ -463,7 +451,7 @@ def format_report(
 def main(argv: list[str] | None = None) -> int:
     """Run the study for one robot and print its numbers."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--robot", choices=sorted(ROBOTS), default="franka")
+    parser.add_argument("--robot", choices=robot_names(), default="franka")
     parser.add_argument("--out", type=Path, default=Path("out"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--moves", type=int, default=3, help="random goals between the homes")

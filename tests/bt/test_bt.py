@@ -12,6 +12,7 @@ from mj_manipulator import bt  # noqa: E402
 from mj_manipulator.core.transforms import make_pose, pose_inverse, rotation_about  # noqa: E402
 from mj_manipulator.planning.cartesian_path import CartesianPathResult  # noqa: E402
 from mj_manipulator.planning.result import PlanningResult, PlanStatus  # noqa: E402
+from mj_manipulator.skills import motion_goals  # noqa: E402
 from mj_manipulator.tsr import TSR  # noqa: E402
 
 SUCCESS = py_trees.common.Status.SUCCESS
@@ -364,7 +365,7 @@ def test_safe_retract_moves_up(session):
 
 def test_safe_retract_without_upward_motion_depends_on_clearance(session, monkeypatch):
     stuck = CartesianPathResult(False, None, 0.0, "no IK solution at 1/12 along the line")
-    monkeypatch.setattr(bt.motion, "plan_cartesian_path", lambda *a, **k: stuck)
+    monkeypatch.setattr(motion_goals, "plan_cartesian_path", lambda *a, **k: stuck)
     node = bt.SafeRetract(NS)
     assert tick(node) is SUCCESS and "already clear" in node.feedback_message
     # Bring the open fingers around a can: stuck there is a failure.
@@ -374,7 +375,7 @@ def test_safe_retract_without_upward_motion_depends_on_clearance(session, monkey
         assert tick(step) is SUCCESS, step.feedback_message
     approach = bt.CartesianMove(NS, direction=[0, 0, 1], distance="pregrasp_distance", frame="hand")
     assert tick(approach) is SUCCESS
-    monkeypatch.setattr(bt.motion, "plan_cartesian_path", lambda *a, **k: stuck)
+    monkeypatch.setattr(motion_goals, "plan_cartesian_path", lambda *a, **k: stuck)
     node = bt.SafeRetract(NS, clear_distance=0.02)
     assert tick(node) is FAILURE and "clearance is only" in node.feedback_message
 

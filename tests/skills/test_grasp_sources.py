@@ -92,3 +92,18 @@ def test_surface_placements_and_errors(source):
         source.get_placements("can_1", "can_0")
     with pytest.raises(ValueError, match="unknown destination 'shelf'"):
         source.get_placements("shelf", "can_0")
+
+
+def test_destination_names_resolve_to_one_instance(source):
+    assert source.resolve_destination(None) == "yellow_tote_0"
+    assert source.resolve_destination("yellow_tote") == "yellow_tote_0"
+    assert source.resolve_destination("yellow_tote_0") == "yellow_tote_0"
+    assert source.resolve_destination("worktop") == "worktop"
+    with pytest.raises(ValueError, match="unknown destination 'bin'; destinations: "):
+        source.resolve_destination("bin")
+
+
+def test_no_destination_in_an_empty_scene():
+    env = Environment.from_spec(_floor_spec(), objects={"can": 1})
+    with pytest.raises(ValueError, match="no destination in the scene"):
+        CatalogGraspSource(env).resolve_destination(None)

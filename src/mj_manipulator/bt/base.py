@@ -11,12 +11,17 @@ the loop that ticks the tree.
 from __future__ import annotations
 
 import logging
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import py_trees
 
 from mj_manipulator.bt.blackboard import KEYS, validate_namespace
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mj_manipulator.core.protocols import ExecutionContext
+    from mj_manipulator.model.arm import Arm
+    from mj_manipulator.skills.primitive_types import ManipulationRobot
 
 logger = logging.getLogger(__name__)
 
@@ -78,12 +83,12 @@ class ManipulationNode(py_trees.behaviour.Behaviour):
         self.blackboard.set(name, value, overwrite=True)
 
     @property
-    def robot(self) -> Any:
+    def robot(self) -> ManipulationRobot:
         """The RobotBase of this namespace."""
         return self.require("robot")
 
     @property
-    def ctx(self) -> Any:
+    def ctx(self) -> ExecutionContext:
         """The execution context of this namespace."""
         return self.require("context")
 
@@ -93,7 +98,7 @@ class ManipulationNode(py_trees.behaviour.Behaviour):
         return self.require("arm")
 
     @property
-    def arm(self) -> Any:
+    def arm(self) -> Arm:
         """The Arm this namespace drives."""
         robot, name = self.robot, self.arm_name
         if name not in robot.arms:

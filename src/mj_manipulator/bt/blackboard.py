@@ -9,9 +9,13 @@ in ``docs/behavior-trees.md`` says who reads and who writes each one.
 from __future__ import annotations
 
 import re
-from typing import Any
+from typing import TYPE_CHECKING
 
 import py_trees
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mj_manipulator.core.protocols import ExecutionContext
+    from mj_manipulator.skills.primitive_types import ManipulationRobot
 
 #: Setup keys (written by :func:`setup_blackboard`) and data keys (written by nodes).
 SETUP_KEYS = ("robot", "context", "arm", "target", "destination")
@@ -59,8 +63,8 @@ def namespace_client(ns: str, name: str | None = None) -> py_trees.blackboard.Cl
 
 def setup_blackboard(
     ns: str,
-    robot: Any,
-    ctx: Any,
+    robot: ManipulationRobot,
+    ctx: ExecutionContext,
     arm_name: str,
     *,
     target: str | None = None,

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import logging
 
-import numpy as np
-
 from mj_manipulator.bt.base import ManipulationNode, NodeError
-from mj_manipulator.core.transforms import make_pose, pose_inverse
-from mj_manipulator.planning.cartesian_path import plan_cartesian_path
+from mj_manipulator.core.transforms import make_pose
+from mj_manipulator.skills.motion_goals import (
+    object_in_hand,
+    placement_hand_tsrs,
+    verified_grasp_goals,
+)
+from mj_manipulator.skills.primitive_types import ManipulationRobot
 from mj_manipulator.tsr import TSR
-from mj_manipulator.tsr.placements import object_tsr_to_ee_tsr
 
 logger = logging.getLogger(__name__)
 
@@ -77,13 +79,13 @@ class GenerateGrasps(ManipulationNode):
         if not candidates:
             raise NodeError(f"no grasp template fits {object_name} for {gripper.hand_type}")
         distance = self.config_value(self.pregrasp_distance, "pregrasp_distance")
-        back = make_pose(translation=[0.0, 0.0, -distance])
         regions = [c.tsr for c in candidates]
         if self.verify_approach:
-            grasp_tsrs, pregrasp_tsrs = self._verified_grasps(regions, back, object_name)
+            grasp_tsrs, pregrasp_tsrs = self._verified_grasps(regions, distance, object_name)
             kind = "verified grasp poses"
         else:
             grasp_tsrs = regions
+            back = make_pose(translation=[0.0, 0.0, -distance])
             pregrasp_tsrs = [t.with_end_effector_offset(back) for t in regions]
             kind = "grasp TSRs"
         self.write("object", object_name)
@@ -92,61 +94,39 @@ class GenerateGrasps(ManipulationNode):
         return f"{len(grasp_tsrs)} {kind} for {object_name}"
 
     def _verified_grasps(
-        self, regions: list[TSR], back: np.ndarray, object_name: str
+        self, regions: list[TSR], distance: float, object_name: str
     ) -> tuple[list[TSR], list[TSR]]:
         """Point TSRs of sampled grasps with a valid pregrasp IK and a feasible approach."""
-        robot, arm = self.robot, self.arm
         samples = int(self.config_value(self.samples, "samples"))
         max_goals = int(self.config_value(self.max_goals, "max_goals"))
-        checker = robot.collision_checker(self.arm_name)
-        rng = robot.rng
-        q_now = arm.get_joint_positions()
-        reachable: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
-        for k in range(samples):
-            T_grasp = regions[k % len(regions)].sample(rng)
-            T_pregrasp = T_grasp @ back
-            for q in arm.ik_solver.solve_valid(T_pregrasp, q_now)[:3]:
-                if checker.is_valid(q):
-                    cost = float(np.linalg.norm(q - q_now))
-                    reachable.append((cost, q, T_grasp, T_pregrasp))
-                    break
-        reachable.sort(key=lambda r: r[0])
-        grasps: list[TSR] = []
-        pregrasps: list[TSR] = []
-        for _, q_pregrasp, T_grasp, T_pregrasp in reachable:
-            if len(grasps) >= max_goals:
-                break
-            approach = plan_cartesian_path(
-                arm,
-                [arm.forward_kinematics(q_pregrasp), T_grasp],
-                q_start=q_pregrasp,
-                is_valid=checker.is_valid,
-            )
-            if approach.success:
-                grasps.append(TSR.from_pose(T_grasp))
-                pregrasps.append(TSR.from_pose(T_pregrasp))
-        if not grasps:
+        goals, reachable = verified_grasp_goals(
+            self.arm,
+            self.robot.collision_checker(self.arm_name).is_valid,
+            lambda k: (regions[k % len(regions)], ""),
+            samples=samples,
+            max_goals=max_goals,
+            pregrasp_distance=distance,
+            rng=self.robot.rng,
+        )
+        if not goals:
             raise NodeError(
                 f"none of {samples} sampled grasps of {object_name} has a reachable pregrasp "
-                f"and a free approach ({len(reachable)} pregrasps reachable)"
+                f"and a free approach ({reachable} pregrasps reachable)"
             )
+        grasps = [TSR.from_pose(g.T_grasp) for g in goals]
+        pregrasps = [TSR.from_pose(g.T_pregrasp) for g in goals]
         return grasps, pregrasps
 
 
-def resolve_destination(robot, destination: str | None) -> str:
-    """Destination instance for a container/surface instance name, a type name, or None."""
-    available = robot.grasp_source.list_destinations()
-    if destination is None:
-        if not available:
-            raise NodeError("no destination in the scene (no container or surface)")
-        return available[0]
-    if destination in available:
-        return destination
-    env = robot.env
-    for name in available:
-        if name in env.object_names() and env.object_type_name(name) == destination:
-            return name
-    raise NodeError(f"unknown destination {destination!r}; destinations: {available}")
+def resolve_destination(robot: ManipulationRobot, destination: str | None) -> str:
+    """Destination instance for a container/surface instance name, a type name, or None.
+
+    :meth:`CatalogGraspSource.resolve_destination` with its ValueError turned into NodeError.
+    """
+    try:
+        return robot.grasp_source.resolve_destination(destination)
+    except ValueError as exc:
+        raise NodeError(str(exc)) from exc
 
 
 class GeneratePlaceTSRs(ManipulationNode):
@@ -179,8 +159,7 @@ class GeneratePlaceTSRs(ManipulationNode):
             raise NodeError(str(exc)) from exc
         if not placements:
             raise NodeError(f"{held} does not fit {dest}")
-        T_object_ee = pose_inverse(robot.env.get_object_pose(held)) @ arm.get_ee_pose()
-        tsrs = [object_tsr_to_ee_tsr(p.tsr, T_object_ee) for p in placements]
+        tsrs = placement_hand_tsrs(placements, object_in_hand(robot.env, arm, held))
         self.write("place_tsrs", tsrs)
         return f"{len(tsrs)} placement TSR(s) for {held} at {dest}"
 

@@ -8,13 +8,14 @@ Planning nodes write a joint path to ``{ns}/path``; :class:`Retime` turns it int
 from __future__ import annotations
 
 import logging
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from mj_manipulator.bt.base import ManipulationNode, NodeError
 from mj_manipulator.core.transforms import rotation_from_vector, validate_pose
 from mj_manipulator.planning.cartesian_path import plan_cartesian_path, translational_waypoints
+from mj_manipulator.skills.motion_goals import speed_scaled_limits, straight_line_path
 from mj_manipulator.trajectory.trajectory import retime_path
 
 logger = logging.getLogger(__name__)
@@ -29,16 +30,16 @@ def retime_for_node(node: ManipulationNode, path: np.ndarray, speed_scale: float
     robot, arm, arm_name = node.robot, node.arm, node.arm_name
     if not 0.0 < speed_scale <= 1.0:
         raise NodeError(f"speed_scale must be in (0, 1], got {speed_scale}")
-    limits = arm.config.kinematic_limits
-    if speed_scale < 1.0:
-        limits = limits.scaled(speed_scale, speed_scale)
+    limits = speed_scaled_limits(arm, speed_scale)
+    # retime_path annotates position_limits as sequences; it clips with the arrays directly.
+    position_limits = cast(Any, arm.get_joint_limits())
     try:
         return retime_path(
             np.asarray(path, dtype=float),
             limits,
             control_dt=node.ctx.control_dt,
             is_valid=robot.collision_checker(arm_name).is_valid,
-            position_limits=arm.get_joint_limits(),
+            position_limits=position_limits,
             entity=arm_name,
             joint_names=list(arm.config.joint_names),
         )
@@ -328,11 +329,9 @@ class SafeRetract(ManipulationNode):
         arm = self.arm
         distance = self.config_value(self.distance, "distance")
         q0 = arm.get_joint_positions()
-        T_start = arm.forward_kinematics(q0)
-        waypoints = translational_waypoints(T_start, [0.0, 0.0, 1.0], distance)
         checker = self.robot.collision_checker(self.arm_name)
-        result = plan_cartesian_path(
-            arm, waypoints, q_start=q0, is_valid=checker.is_valid, allow_partial=True
+        result = straight_line_path(
+            arm, checker.is_valid, [0.0, 0.0, 1.0], distance, q_start=q0, allow_partial=True
         )
         if result.path is None or len(result.path) < 2:
             clearance = checker.clearance(q0, max_distance=max(0.1, 2 * self.clear_distance))

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.collision.checker import CollisionChecker
-    from mj_manipulator.collision.grasp_manager import GraspManager
     from mj_manipulator.core.protocols import ExecutionContext
     from mj_manipulator.model.arm import Arm
     from mj_manipulator.skills.grasp_sources import CatalogGraspSource
@@ -68,17 +67,35 @@ class PrimitiveResult:
 
 
 class ManipulationRobot(Protocol):
-    """What ``pickup``, ``place`` and ``go_home`` use of a robot (``RobotBase`` provides it)."""
+    """What ``pickup``, ``place``, ``go_home`` and the behaviour-tree nodes use of a robot.
 
-    env: Environment
-    arms: Mapping[str, Arm]
-    grasp_manager: GraspManager
-    config: PrimitiveConfig
-    rng: np.random.Generator
+    ``RobotBase`` provides it. Every member is read-only here: the primitives never rebind
+    them; they hand each finished result back through :meth:`record_result`.
+    """
 
     @property
-    def ctx(self) -> ExecutionContext:
-        """The execution context every motion goes through."""
+    def env(self) -> Environment:
+        """The environment holding the arms and objects."""
+        ...
+
+    @property
+    def arms(self) -> Mapping[str, Arm]:
+        """The arms by name."""
+        ...
+
+    @property
+    def config(self) -> PrimitiveConfig:
+        """Distances, speeds, sample counts and timeouts of the primitives."""
+        ...
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """The generator every sampled grasp and placement draws from."""
+        ...
+
+    @property
+    def ctx(self) -> ExecutionContext | None:
+        """The execution context every motion goes through (None until one is bound)."""
         ...
 
     @property
@@ -120,6 +137,12 @@ class ManipulationRobot(Protocol):
         """Graspable objects matching ``target``, nearest first."""
         ...
 
-    def get_worktop_pose(self) -> Any:
-        """Pose and size of the surface objects rest on."""
-        ...
+
+def bound_context(robot: ManipulationRobot) -> ExecutionContext:
+    """The robot's execution context; RuntimeError when none is bound."""
+    ctx = robot.ctx
+    if ctx is None:
+        raise RuntimeError(
+            "robot has no execution context; use `with robot.session() as ctx:` or bind(ctx)"
+        )
+    return ctx

@@ -13,19 +13,26 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
-from mj_manipulator.core.transforms import make_pose, pose_inverse
-from mj_manipulator.planning.cartesian_path import plan_cartesian_path, translational_waypoints
+from mj_manipulator.core.transforms import pose_inverse
+from mj_manipulator.skills.motion_goals import (
+    GraspGoal,
+    first_valid_ik,
+    object_in_hand,
+    placement_hand_tsrs,
+    speed_scaled_limits,
+    straight_line_path,
+    verified_grasp_goals,
+)
 from mj_manipulator.skills.primitive_types import (
     AttemptRecord,
     PrimitiveConfig,
     PrimitiveResult,
+    bound_context,
 )
 from mj_manipulator.skills.primitive_types import ManipulationRobot as Robot
-from mj_manipulator.tsr.placements import object_tsr_to_ee_tsr
 
 logger = logging.getLogger(__name__)
 
@@ -44,15 +51,14 @@ def _execute_path(
     robot: Robot, arm_name: str, path: np.ndarray, speed_scale: float, stage: str
 ) -> None:
     """Retime a joint path (scaled limits, every sample collision-checked) and execute it."""
+    ctx = bound_context(robot)
     arm = robot.arms[arm_name]
-    limits = arm.config.kinematic_limits
-    if speed_scale < 1.0:
-        limits = limits.scaled(speed_scale, speed_scale)
+    limits = speed_scaled_limits(arm, speed_scale)
     try:
-        traj = arm.retime(path, limits=limits, control_dt=robot.ctx.control_dt, entity=arm_name)
+        traj = arm.retime(path, limits=limits, control_dt=ctx.control_dt, entity=arm_name)
     except Exception as exc:  # RetimingError and anything numerical
         raise _StageError(stage, f"retiming failed: {exc}") from exc
-    result = robot.ctx.execute(traj)
+    result = ctx.execute(traj)
     if not result:
         raise _StageError(stage, f"execution {result.status.value}: {result.message}")
 
@@ -85,13 +91,14 @@ def _cartesian(
     allow_partial: bool = False,
 ) -> np.ndarray:
     """IK-continuous straight-line path from ``q_start`` (default: now) along ``direction``."""
-    arm = robot.arms[arm_name]
-    q0 = arm.get_joint_positions() if q_start is None else q_start
-    start = arm.forward_kinematics(q0)
-    waypoints = translational_waypoints(start, direction, distance, frame=frame)
-    checker = robot.collision_checker(arm_name)
-    result = plan_cartesian_path(
-        arm, waypoints, q_start=q0, is_valid=checker.is_valid, allow_partial=allow_partial
+    result = straight_line_path(
+        robot.arms[arm_name],
+        robot.collision_checker(arm_name).is_valid,
+        direction,
+        distance,
+        frame=frame,
+        q_start=q_start,
+        allow_partial=allow_partial,
     )
     if result.path is None:
         raise _StageError(stage, f"cartesian path failed: {result.reason}")
@@ -126,78 +133,67 @@ def _arm_order(robot: Robot, arm: str | None, object_name: str | None) -> list[s
 
 
 # ---------------------------------------------------------------------------- pickup
-@dataclass
-class _GraspPlan:
-    q_pregrasp: np.ndarray
-    approach: np.ndarray
-    template: str
-
-
-def _grasp_plans(robot: Robot, arm_name: str, object_name: str) -> list[_GraspPlan]:
+def _grasp_plans(robot: Robot, arm_name: str, object_name: str) -> list[GraspGoal]:
     """Sampled grasps whose pregrasp IK is valid and whose straight approach is feasible."""
     arm, cfg = robot.arms[arm_name], robot.config
+    if arm.gripper is None:
+        raise _StageError("grasps", f"arm {arm_name!r} has no gripper")
     hand_type = arm.gripper.hand_type
     candidates = robot.grasp_source.get_grasps(object_name, hand_type)
     if not candidates:
         raise _StageError("grasps", f"no grasp template fits {object_name} for {hand_type}")
     rng = robot.rng
-    checker = robot.collision_checker(arm_name)
-    q_now = arm.get_joint_positions()
-    back = make_pose(translation=[0.0, 0.0, -cfg.pregrasp_distance])
-    scored: list[tuple[float, np.ndarray, np.ndarray, str]] = []
-    for k in range(cfg.grasp_samples):
+
+    def pick(k: int):  # the first template first, then templates at random
         cand = candidates[int(rng.integers(len(candidates)))] if k else candidates[0]
-        T_grasp = cand.tsr.sample(rng)
-        T_pre = T_grasp @ back
-        for q_pre in arm.ik_solver.solve_valid(T_pre, q_now)[:3]:
-            if checker.is_valid(q_pre):
-                scored.append((float(np.linalg.norm(q_pre - q_now)), q_pre, T_grasp, cand.template))
-                break
-    scored.sort(key=lambda s: s[0])
-    plans: list[_GraspPlan] = []
-    for _, q_pre, T_grasp, template in scored:
-        if len(plans) >= cfg.grasp_goals:
-            break
-        approach = plan_cartesian_path(
-            arm, [arm.forward_kinematics(q_pre), T_grasp], q_start=q_pre, is_valid=checker.is_valid
-        )
-        if approach.success and approach.path is not None:
-            plans.append(_GraspPlan(q_pre, approach.path, template))
+        return cand.tsr, cand.template
+
+    plans, reachable = verified_grasp_goals(
+        arm,
+        robot.collision_checker(arm_name).is_valid,
+        pick,
+        samples=cfg.grasp_samples,
+        max_goals=cfg.grasp_goals,
+        pregrasp_distance=cfg.pregrasp_distance,
+        rng=rng,
+    )
     if not plans:
         raise _StageError(
             "grasps",
-            f"none of {len(scored)} reachable pregrasps of {object_name} has a free approach",
+            f"none of {reachable} reachable pregrasps of {object_name} has a free approach",
         )
     return plans
 
 
 def _pickup_object(robot: Robot, arm_name: str, object_name: str) -> None:
     """One full pick of one object with one arm; raises _StageError on any failure."""
+    ctx = bound_context(robot)
     cfg = robot.config
     plans = _grasp_plans(robot, arm_name, object_name)
     path, index = _plan_to_goals(robot, arm_name, [p.q_pregrasp for p in plans], "plan_to_pregrasp")
     plan = plans[index]
     _execute_path(robot, arm_name, path, cfg.transit_speed_scale, "move_to_pregrasp")
     _execute_path(robot, arm_name, plan.approach, cfg.approach_speed_scale, "approach")
-    held = robot.ctx.arm(arm_name).grasp(object_name)
+    held = ctx.arm(arm_name).grasp(object_name)
     if held != object_name:
-        robot.ctx.arm(arm_name).release()
+        ctx.arm(arm_name).release()
         _execute_path(robot, arm_name, plan.approach[::-1], cfg.approach_speed_scale, "back_off")
         raise _StageError("grasp", f"{object_name} not between both fingers after closing")
     try:
         lift = _cartesian(robot, arm_name, [0, 0, 1], cfg.lift_height, "lift", allow_partial=True)
         _execute_path(robot, arm_name, lift, cfg.approach_speed_scale, "lift")
     except _StageError:
-        robot.ctx.arm(arm_name).release()
+        ctx.arm(arm_name).release()
         raise
     if robot.holding(arm_name) != object_name or not robot.gripper_has(arm_name, object_name):
-        robot.ctx.arm(arm_name).release()
+        ctx.arm(arm_name).release()
         raise _StageError("lift", f"{object_name} slipped out during the lift")
 
 
 def pickup(robot: Robot, target: str | None = None, *, arm: str | None = None) -> PrimitiveResult:
     """Pick up ``target`` (instance or type name; None = any object on the worktop)."""
-    t0, sim0 = time.perf_counter(), robot.ctx.time
+    ctx = bound_context(robot)
+    t0, sim0 = time.perf_counter(), ctx.time
     result = PrimitiveResult(False, "pickup")
     try:
         objects = robot.find_objects(target)
@@ -216,7 +212,7 @@ def pickup(robot: Robot, target: str | None = None, *, arm: str | None = None) -
             if arm_name not in free_arms:
                 continue
             for _ in range(robot.config.max_grasp_rounds):
-                if robot.ctx.is_estopped:
+                if ctx.is_estopped:
                     result.reason = "E-stop engaged"
                     return _finish(robot, result, t0, sim0)
                 try:
@@ -241,31 +237,17 @@ def pickup(robot: Robot, target: str | None = None, *, arm: str | None = None) -
 
 
 # ---------------------------------------------------------------------------- place
-def _resolve_destination(robot: Robot, destination: str | None) -> str:
-    available = robot.grasp_source.list_destinations()
-    if destination is None:
-        if not available:
-            raise ValueError("no destination in the scene (no container or surface)")
-        return available[0]
-    if destination in available:
-        return destination
-    env = robot.env
-    by_type = [
-        d for d in available if d in env.object_names() and env.object_type_name(d) == destination
-    ]
-    if by_type:
-        return by_type[0]
-    raise ValueError(f"unknown destination {destination!r}; destinations: {available}")
-
-
-def _place_goals(robot: Robot, arm_name: str, object_name: str, destination: str) -> list:
+def _place_goals(
+    robot: Robot, arm_name: str, object_name: str, destination: str
+) -> list[np.ndarray]:
+    """Collision-free arm goals over ``destination``: clear drop spots first, then nearest."""
     arm, cfg, env = robot.arms[arm_name], robot.config, robot.env
     placements = robot.grasp_source.get_placements(destination, object_name)
     if not placements:
         raise _StageError("placements", f"{object_name} does not fit {destination}")
-    T_object_ee = pose_inverse(env.get_object_pose(object_name)) @ arm.get_ee_pose()
-    ee_tsrs = [object_tsr_to_ee_tsr(p.tsr, T_object_ee) for p in placements]
-    checker = robot.collision_checker(arm_name)
+    T_object_ee = object_in_hand(env, arm, object_name)
+    ee_tsrs = placement_hand_tsrs(placements, T_object_ee)
+    is_valid = robot.collision_checker(arm_name).is_valid
     q_now = arm.get_joint_positions()
     T_ee_object = pose_inverse(T_object_ee)
     occupied = _contents_xy(robot, destination, object_name)
@@ -273,12 +255,11 @@ def _place_goals(robot: Robot, arm_name: str, object_name: str, destination: str
     for k in range(cfg.place_samples):
         tsr = ee_tsrs[k % len(ee_tsrs)]
         T = tsr.sample(robot.rng)
-        for q in arm.ik_solver.solve_valid(T, q_now)[:3]:
-            if checker.is_valid(q):
-                drop_xy = (T @ T_ee_object)[:2, 3]
-                crowding = _crowding(drop_xy, occupied, cfg.drop_spacing)
-                scored.append((crowding, float(np.linalg.norm(q - q_now)), q))
-                break
+        q = first_valid_ik(arm, is_valid, T, q_now)
+        if q is not None:
+            drop_xy = (T @ T_ee_object)[:2, 3]
+            crowding = _crowding(drop_xy, occupied, cfg.drop_spacing)
+            scored.append((crowding, float(np.linalg.norm(q - q_now)), q))
     if not scored:
         raise _StageError("placements", f"no collision-free IK over {destination}")
     # Drop where nothing lies yet (objects dropped onto a pile can stack above the rim),
@@ -323,24 +304,25 @@ def place(
     robot: Robot, destination: str | None = None, *, arm: str | None = None
 ) -> PrimitiveResult:
     """Put the held object at ``destination`` (container or surface; instance or type name)."""
-    t0, sim0 = time.perf_counter(), robot.ctx.time
+    ctx = bound_context(robot)
+    t0, sim0 = time.perf_counter(), ctx.time
     result = PrimitiveResult(False, "place")
-    arms = [a for a in _arm_order(robot, arm, None) if robot.holding(a) is not None]
-    if not arms:
+    holding = [(a, robot.holding(a)) for a in _arm_order(robot, arm, None)]
+    held = [(a, o) for a, o in holding if o is not None]
+    if not held:
         result.reason = "not holding anything"
         return result
-    arm_name = arms[0]
-    object_name = robot.holding(arm_name)
+    arm_name, object_name = held[0]
     result.arm, result.object_name = arm_name, object_name
     try:
-        dest = _resolve_destination(robot, destination)
+        dest = robot.grasp_source.resolve_destination(destination)
     except ValueError as exc:
         result.reason = str(exc)
         return result
     result.destination = dest
     cfg = robot.config
     for _ in range(cfg.max_place_rounds):
-        if robot.ctx.is_estopped:
+        if ctx.is_estopped:
             result.reason = "E-stop engaged"
             return _finish(robot, result, t0, sim0)
         try:
@@ -350,7 +332,7 @@ def place(
         except _StageError as fail:
             _record(result, "place", fail.stage, fail.reason, object_name, arm_name)
             if robot.holding(arm_name) is None or not robot.gripper_has(arm_name, object_name):
-                robot.ctx.arm(arm_name).release()
+                ctx.arm(arm_name).release()
                 result.reason = f"{object_name} was dropped: {fail.reason}"
                 return _finish(robot, result, t0, sim0)
             if fail.stage in ("plan_to_place", "placements"):
@@ -361,8 +343,8 @@ def place(
             _record(result, "place", "error", repr(exc), object_name, arm_name)
             logger.exception("place of %s crashed; retrying", object_name)
             continue
-        robot.ctx.arm(arm_name).release()
-        robot.ctx.advance(cfg.settle_time if robot.ctx.physics else 0.0)
+        ctx.arm(arm_name).release()
+        ctx.advance(cfg.settle_time if ctx.physics else 0.0)
         _try_retreat(robot, arm_name, cfg.retreat_height)
         if _verify_placed(robot, object_name, dest):
             result.success = True
@@ -378,7 +360,8 @@ def place(
 # ---------------------------------------------------------------------------- go home
 def go_home(robot: Robot, *, arm: str | None = None) -> PrimitiveResult:
     """Plan and move every arm (or one) to its home configuration; retreat first if stuck."""
-    t0, sim0 = time.perf_counter(), robot.ctx.time
+    ctx = bound_context(robot)
+    t0, sim0 = time.perf_counter(), ctx.time
     result = PrimitiveResult(True, "go_home")
     for arm_name in _arm_order(robot, arm, None):
         home = robot.home_configuration(arm_name)
@@ -408,12 +391,13 @@ def _record(result: PrimitiveResult, primitive: str, stage: str, reason: str, ob
 
 def _recover(robot: Robot, arm_name: str, stage: str) -> None:
     """Back out after a failed pickup stage: open the hand if nothing is held, retreat."""
+    ctx = bound_context(robot)
     try:
-        robot.ctx.hold()
+        ctx.hold()
         if robot.holding(arm_name) is None:
             gripper = robot.arms[arm_name].gripper
             if gripper is not None and gripper.get_position() > 0.05:
-                robot.ctx.arm(arm_name).release()
+                ctx.arm(arm_name).release()
         if stage not in ("grasps", "plan_to_pregrasp"):
             _try_retreat(robot, arm_name, robot.config.retreat_height)
     except Exception:
@@ -428,8 +412,9 @@ def _go_home_quietly(robot: Robot, arm: str | None) -> None:
 
 
 def _finish(robot: Robot, result: PrimitiveResult, t0: float, sim0: float) -> PrimitiveResult:
+    ctx = bound_context(robot)
     result.wall_time = time.perf_counter() - t0
-    result.sim_time = robot.ctx.time - sim0
+    result.sim_time = ctx.time - sim0
     robot.record_result(result)
     return result
 

@@ -10,17 +10,20 @@ from __future__ import annotations
 import contextlib
 import logging
 from collections.abc import Callable, Iterator, Mapping
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from mj_manipulator.collision.checker import CollisionChecker
 from mj_manipulator.skills import primitives
 from mj_manipulator.skills.grasp_sources import CatalogGraspSource, Surface
+from mj_manipulator.skills.primitive_types import bound_context
 from mj_manipulator.skills.primitives import PrimitiveConfig, PrimitiveResult
 
 if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.collision.grasp_manager import GraspManager
+    from mj_manipulator.core.protocols import ExecutionContext
+    from mj_manipulator.execution.sim_context import SimContext
     from mj_manipulator.model.arm import Arm
     from mj_manipulator.scenarios import WorktopPose
     from mj_manipulator.world.environment import Environment
@@ -52,7 +55,7 @@ class RobotBase:
         self.config = config or PrimitiveConfig()
         self.name = name
         self.rng = np.random.default_rng(seed)
-        self.ctx: Any = None
+        self.ctx: ExecutionContext | None = None
         self.last_result: PrimitiveResult | None = None
         self.history: list[PrimitiveResult] = []
         self._result_listeners: list[ResultListener] = []
@@ -69,14 +72,14 @@ class RobotBase:
         raise NotImplementedError(f"{type(self).__name__} must implement reset(scene)")
 
     # ------------------------------------------------------------------ context
-    def bind(self, ctx: Any) -> None:
+    def bind(self, ctx: ExecutionContext) -> None:
         """Use ``ctx`` (a SimContext or HardwareContext) for all motion."""
         self.ctx = ctx
 
     @contextlib.contextmanager
     def session(
         self, *, physics: bool = True, viewer: str | None = None, realtime: bool = False
-    ) -> Iterator[Any]:
+    ) -> Iterator[SimContext]:
         """``with robot.session(physics=True) as ctx:`` — a bound SimContext over the robot."""
         from mj_manipulator.execution.sim_context import SimContext
 
@@ -91,7 +94,9 @@ class RobotBase:
             control_dt=self.control_dt,
         )
         with ctx:
-            self.bind(ctx)
+            # SimContext implements ExecutionContext, but pyright rejects it: its ownership
+            # registry's acquire() takes an OwnerLevel where the protocol says int.
+            self.bind(cast("ExecutionContext", ctx))
             try:
                 yield ctx
             finally:
@@ -99,12 +104,8 @@ class RobotBase:
 
     control_dt: float = 0.008
 
-    def _require_ctx(self) -> Any:
-        if self.ctx is None:
-            raise RuntimeError(
-                "robot has no execution context; use `with robot.session() as ctx:` or bind(ctx)"
-            )
-        return self.ctx
+    def _require_ctx(self) -> ExecutionContext:
+        return bound_context(self)
 
     def _exclusive(self) -> contextlib.AbstractContextManager:
         """Own the simulation for one primitive (pauses a background loop, if any)."""

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mj_manipulator.core.transforms import make_pose
+from mj_manipulator.scenarios.footprint import footprint_of_type
 from mj_manipulator.tsr import TSR
 from mj_manipulator.tsr.hands import get_hand
 from mj_manipulator.tsr.placements import RestingPose, drop_zone, stable_placements
@@ -102,6 +103,24 @@ class CatalogGraspSource:
             f"unknown target {target!r}; object types: {sorted(types)}, active objects: {graspable}"
         )
 
+    def resolve_destination(self, destination: str | None) -> str:
+        """The destination instance named by an instance name, a type name, or None (the first).
+
+        Raises ValueError when the scene has no destination or none matches.
+        """
+        available = self.list_destinations()
+        if destination is None:
+            if not available:
+                raise ValueError("no destination in the scene (no container or surface)")
+            return available[0]
+        if destination in available:
+            return destination
+        env = self.env
+        for name in available:
+            if name in env.object_names() and env.object_type_name(name) == destination:
+                return name
+        raise ValueError(f"unknown destination {destination!r}; destinations: {available}")
+
     def list_destinations(self, *, include_objects: bool = False) -> list[str]:
         """Active containers, registered surfaces, and (if asked) other graspable objects."""
         env = self.env
@@ -118,12 +137,13 @@ class CatalogGraspSource:
         geom = object_type.grasp_geometry()
         cfg = self.config
         templates: list[TSRTemplate] = []
+        radius = 0.0 if geom.radius is None else geom.radius  # None only for boxes
         if geom.shape == "cylinder":
-            templates += hand.grasp_cylinder_side(geom.radius, geom.height)
+            templates += hand.grasp_cylinder_side(radius, geom.height)
             if cfg.use_top_grasps:
-                templates += hand.grasp_cylinder_top(geom.radius, geom.height)
+                templates += hand.grasp_cylinder_top(radius, geom.height)
             if cfg.use_bottom_grasps:
-                templates += hand.grasp_cylinder_bottom(geom.radius, geom.height)
+                templates += hand.grasp_cylinder_bottom(radius, geom.height)
         elif geom.shape == "box":
             templates += hand.grasp_box_face_x(geom.half_extents)
             templates += hand.grasp_box_face_y(geom.half_extents)
@@ -132,7 +152,7 @@ class CatalogGraspSource:
             if cfg.use_bottom_grasps:
                 templates += hand.grasp_box_bottom(geom.half_extents)
         elif geom.shape == "sphere":
-            templates += hand.grasp_sphere(geom.radius)
+            templates += hand.grasp_sphere(radius)
         shift = make_pose(translation=geom.center)
         return [_shift(t, shift) for t in templates]
 
@@ -154,7 +174,7 @@ class CatalogGraspSource:
         if object_name not in env.object_names():
             raise ValueError(f"object_name: unknown object {object_name!r}")
         obj = env.object_type(object_name)
-        footprint = _footprint_radius(obj)
+        footprint = footprint_of_type(obj, 0.0, 0.0, 0.0).bounding_radius
         if destination in self.surfaces:
             surface = self.surfaces[destination]
             rest = RestingPose(np.eye(3), 0.0, footprint, "upright")
@@ -193,12 +213,6 @@ class CatalogGraspSource:
             margin=self.config.drop_margin,
         )
         return [PlacementCandidate(destination, "drop", t) for t in tsrs]
-
-
-def _footprint_radius(obj: ObjectType) -> float:
-    """Radius of the circle that covers an upright object's footprint."""
-    hx, hy, _ = obj.half_extents
-    return float(np.hypot(hx, hy)) if obj.shape == "box" else float(obj.radius)
 
 
 def _shift(template: TSRTemplate, T_catalog_centre: np.ndarray) -> TSRTemplate:

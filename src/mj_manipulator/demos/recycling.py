@@ -51,7 +51,7 @@ def _held(robot) -> str | None:
         return None
     if isinstance(held, (list, tuple)):
         held = held[0] if held else None
-    return held or None
+    return held if isinstance(held, str) and held else None
 
 
 def _visible(robot, object_type: str) -> list[str]:

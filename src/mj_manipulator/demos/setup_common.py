@@ -98,8 +98,10 @@ class TabletopRobot(RobotBase):
             arm.set_joint_positions(home)
             if len(arm.actuator_ids):
                 self.env.data.ctrl[arm.actuator_ids] = home
-            if arm.gripper is not None:
-                arm.gripper.set_kinematic_position(0.0)
+            # Simulated grippers open instantly; a gripper without that ability is left as is.
+            open_now = getattr(arm.gripper, "set_kinematic_position", None)
+            if open_now is not None:
+                open_now(0.0)
         mujoco.mj_forward(self.env.model, self.env.data)
 
     def reset(self, scene: Any = None, *, seed: int | None = None) -> Any:

@@ -63,40 +63,49 @@ class Footprint:
         """True for discs, False for rectangles."""
         return self.radius is not None
 
+    def _rectangle_half_extents(self) -> tuple[float, float]:
+        """(hx, hy) of a rectangle; ValueError for a disc."""
+        if self.half_extents is None:
+            raise ValueError("a disc has no half extents")
+        return self.half_extents
+
     @property
     def area(self) -> float:
         """Area in square metres."""
-        if self.is_disc:
+        if self.radius is not None:
             return math.pi * self.radius**2
-        return 4.0 * self.half_extents[0] * self.half_extents[1]
+        hx, hy = self._rectangle_half_extents()
+        return 4.0 * hx * hy
 
     @property
     def bounding_radius(self) -> float:
         """Radius of the smallest disc around ``center`` that covers the footprint."""
-        return self.radius if self.is_disc else math.hypot(*self.half_extents)
+        if self.radius is not None:
+            return self.radius
+        return math.hypot(*self._rectangle_half_extents())
 
     def corners(self) -> np.ndarray:
         """The four corners (4, 2) of a rectangle, counter-clockwise."""
         if self.is_disc:
             raise ValueError("a disc has no corners")
-        hx, hy = self.half_extents
+        hx, hy = self._rectangle_half_extents()
         local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
         return local @ _rotation_2d(self.yaw).T + np.asarray(self.center)
 
     def distance(self, other: Footprint) -> float:
         """Gap to ``other``: > 0 apart, 0 touching, < 0 overlapping (exact for both shapes)."""
-        if self.is_disc and other.is_disc:
+        if self.radius is not None and other.radius is not None:
             gap = math.dist(self.center, other.center)
             return gap - self.radius - other.radius
-        if self.is_disc:
+        if self.radius is not None:
             return other._signed_distance_to_point(self.center) - self.radius
-        if other.is_disc:
+        if other.radius is not None:
             return self._signed_distance_to_point(other.center) - other.radius
         return _rectangle_gap(self, other)
 
     def fits_inside(self, half_x: float, half_y: float) -> bool:
         """True when the footprint lies inside the axis-aligned box |x| <= half_x, |y| <= half_y."""
-        if self.is_disc:
+        if self.radius is not None:
             cx, cy = self.center
             return abs(cx) + self.radius <= half_x and abs(cy) + self.radius <= half_y
         corners = self.corners()
@@ -107,7 +116,7 @@ class Footprint:
     def _signed_distance_to_point(self, point) -> float:
         """Signed distance from a point to this rectangle (negative inside)."""
         local = _rotation_2d(self.yaw).T @ (np.asarray(point, dtype=float) - self.center)
-        q = np.abs(local) - np.asarray(self.half_extents)
+        q = np.abs(local) - np.asarray(self._rectangle_half_extents())
         outside = float(np.linalg.norm(np.maximum(q, 0.0)))
         inside = float(min(max(q[0], q[1]), 0.0))
         return outside + inside
@@ -155,7 +164,7 @@ def footprint_of_type(object_type: str | ObjectType, x: float, y: float, yaw: fl
     if object_type.shape == "box":
         hx, hy, _ = object_type.half_extents
         return Footprint.rectangle((x, y), (hx, hy), yaw)
-    return Footprint.disc((x, y), object_type.radius)
+    return Footprint.disc((x, y), object_type.half_extents[0])  # a cylinder's or sphere's radius
 
 
 def footprint_of_pose(object_type: str | ObjectType, pose_worktop: np.ndarray) -> Footprint:

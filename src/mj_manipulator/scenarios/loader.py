@@ -70,7 +70,8 @@ class Scenario:
         bound = {}
         for name, function in self.functions.items():
             partial = functools.partial(function, robot)
-            partial.__name__ = name
+            # functools.partial objects take attributes; typeshed does not declare __name__.
+            partial.__name__ = name  # pyright: ignore[reportAttributeAccessIssue]
             partial.__doc__ = function.__doc__
             bound[name] = partial
         return bound
@@ -180,10 +181,8 @@ def list_scenarios(search_paths: Iterable[SearchEntry] = ()) -> list[ScenarioInf
 # ---------------------------------------------------------------------- loading
 
 
-def _looks_like_path(name_or_path) -> bool:
-    if isinstance(name_or_path, os.PathLike):
-        return True
-    return name_or_path.endswith(".py") or "/" in name_or_path or os.sep in name_or_path
+def _looks_like_path(name: str) -> bool:
+    return name.endswith(".py") or "/" in name or os.sep in name
 
 
 def _import_file(path: Path) -> ModuleType:
@@ -271,7 +270,7 @@ def load_scenario(
             "name_or_path must be a scenario name or a file path, "
             f"got {type(name_or_path).__name__}"
         )
-    if _looks_like_path(name_or_path):
+    if isinstance(name_or_path, os.PathLike) or _looks_like_path(name_or_path):
         path = Path(name_or_path).expanduser().resolve()
         if not path.is_file():
             raise FileNotFoundError(f"name_or_path: no scenario file at {path}")

@@ -108,10 +108,8 @@ def _as_footprints(regions, argument: str) -> list[Footprint]:
 
 
 def _minimum_half_extent(type_name: str) -> float:
-    object_type = get_object_type(type_name)
-    if object_type.shape == "box":
-        return min(object_type.half_extents[:2])
-    return object_type.radius
+    """Smaller horizontal half extent of an upright object (a cylinder's radius)."""
+    return min(get_object_type(type_name).half_extents[:2])
 
 
 def _check_feasible(type_names: Sequence[str], worktop: WorktopPose, clearance: float) -> None:
@@ -127,9 +125,9 @@ def _check_feasible(type_names: Sequence[str], worktop: WorktopPose, clearance: 
                 f"{2 * ux:.3f} x {2 * uy:.3f} m (size minus margin)",
                 requested=len(type_names),
             )
-        if fp.is_disc:
+        if fp.radius is not None:
             needed += math.pi * (fp.radius + clearance / 2) ** 2
-        else:
+        elif fp.half_extents is not None:
             hx, hy = fp.half_extents
             needed += (2 * hx + clearance) * (2 * hy + clearance)
     available = 4 * ux * uy

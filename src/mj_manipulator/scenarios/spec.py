@@ -88,8 +88,8 @@ class ScenarioSpec:
         )
 
 
-def parse_scene(scene: Mapping) -> ScenarioSpec:
-    """Validate a ``scene`` dict and return its ScenarioSpec."""
+def parse_scene(scene: ScenarioSpec | Mapping) -> ScenarioSpec:
+    """Validate a ``scene`` dict and return its ScenarioSpec (a ScenarioSpec passes through)."""
     if isinstance(scene, ScenarioSpec):
         return scene
     if not isinstance(scene, Mapping):

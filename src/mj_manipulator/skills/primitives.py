@@ -22,9 +22,15 @@ from mj_manipulator.skills.motion_goals import (
     first_valid_ik,
     object_in_hand,
     placement_hand_tsrs,
-    speed_scaled_limits,
-    straight_line_path,
     verified_grasp_goals,
+)
+from mj_manipulator.skills.primitive_steps import (
+    StageError,
+    arm_order,
+    execute_path,
+    line_path,
+    plan_to_goals,
+    try_retreat,
 )
 from mj_manipulator.skills.primitive_types import (
     AttemptRecord,
@@ -37,111 +43,16 @@ from mj_manipulator.skills.primitive_types import ManipulationRobot as Robot
 logger = logging.getLogger(__name__)
 
 
-class _StageError(Exception):
-    """Internal: a stage failed with a reason (caught inside the primitives)."""
-
-    def __init__(self, stage: str, reason: str) -> None:
-        super().__init__(f"{stage}: {reason}")
-        self.stage = stage
-        self.reason = reason
-
-
-# ---------------------------------------------------------------------------- helpers
-def _execute_path(
-    robot: Robot, arm_name: str, path: np.ndarray, speed_scale: float, stage: str
-) -> None:
-    """Retime a joint path (scaled limits, every sample collision-checked) and execute it."""
-    ctx = bound_context(robot)
-    arm = robot.arms[arm_name]
-    limits = speed_scaled_limits(arm, speed_scale)
-    try:
-        traj = arm.retime(path, limits=limits, control_dt=ctx.control_dt, entity=arm_name)
-    except Exception as exc:  # RetimingError and anything numerical
-        raise _StageError(stage, f"retiming failed: {exc}") from exc
-    result = ctx.execute(traj)
-    if not result:
-        raise _StageError(stage, f"execution {result.status.value}: {result.message}")
-
-
-def _plan_to_goals(
-    robot: Robot, arm_name: str, goals: list[np.ndarray], stage: str
-) -> tuple[np.ndarray, int]:
-    """Plan from the current configuration to any of ``goals``; (path, reached goal index)."""
-    arm = robot.arms[arm_name]
-    try:
-        result = arm.plan_to_configurations(
-            goals, timeout=robot.config.planning_timeout, seed=robot.next_seed()
-        )
-    except Exception as exc:
-        raise _StageError(stage, f"planner error: {type(exc).__name__}: {exc}") from exc
-    if not result.success or result.path is None:
-        raise _StageError(stage, f"planning {result.status.value}: {result.message}")
-    return np.asarray(result.path), int(result.goal_index or 0)
-
-
-def _cartesian(
-    robot: Robot,
-    arm_name: str,
-    direction,
-    distance: float,
-    stage: str,
-    *,
-    frame: str = "world",
-    q_start: np.ndarray | None = None,
-    allow_partial: bool = False,
-) -> np.ndarray:
-    """IK-continuous straight-line path from ``q_start`` (default: now) along ``direction``."""
-    result = straight_line_path(
-        robot.arms[arm_name],
-        robot.collision_checker(arm_name).is_valid,
-        direction,
-        distance,
-        frame=frame,
-        q_start=q_start,
-        allow_partial=allow_partial,
-    )
-    if result.path is None:
-        raise _StageError(stage, f"cartesian path failed: {result.reason}")
-    return result.path
-
-
-def _try_retreat(robot: Robot, arm_name: str, distance: float) -> None:
-    """Best-effort move straight up; never raises."""
-    try:
-        path = _cartesian(robot, arm_name, [0, 0, 1], distance, "retreat", allow_partial=True)
-        if len(path) > 1:
-            _execute_path(robot, arm_name, path, robot.config.approach_speed_scale, "retreat")
-    except Exception as exc:
-        logger.info("retreat on %s skipped: %s", arm_name, exc)
-
-
-def _arm_order(robot: Robot, arm: str | None, object_name: str | None) -> list[str]:
-    if arm is not None:
-        if arm not in robot.arms:
-            raise ValueError(f"arm: unknown arm {arm!r}; arms: {sorted(robot.arms)}")
-        return [arm]
-    names = list(robot.arms)
-    if object_name is None or len(names) == 1:
-        return names
-    p = robot.env.get_object_pose(object_name)[:3, 3]
-
-    def reach(n: str) -> float:
-        base = robot.arms[n].forward_kinematics(robot.arms[n].get_joint_positions())[:3, 3]
-        return float(np.linalg.norm(base - p))
-
-    return sorted(names, key=reach)
-
-
 # ---------------------------------------------------------------------------- pickup
 def _grasp_plans(robot: Robot, arm_name: str, object_name: str) -> list[GraspGoal]:
     """Sampled grasps whose pregrasp IK is valid and whose straight approach is feasible."""
     arm, cfg = robot.arms[arm_name], robot.config
     if arm.gripper is None:
-        raise _StageError("grasps", f"arm {arm_name!r} has no gripper")
+        raise StageError("grasps", f"arm {arm_name!r} has no gripper")
     hand_type = arm.gripper.hand_type
     candidates = robot.grasp_source.get_grasps(object_name, hand_type)
     if not candidates:
-        raise _StageError("grasps", f"no grasp template fits {object_name} for {hand_type}")
+        raise StageError("grasps", f"no grasp template fits {object_name} for {hand_type}")
     rng = robot.rng
 
     def pick(k: int):  # the first template first, then templates at random
@@ -158,7 +69,7 @@ def _grasp_plans(robot: Robot, arm_name: str, object_name: str) -> list[GraspGoa
         rng=rng,
     )
     if not plans:
-        raise _StageError(
+        raise StageError(
             "grasps",
             f"none of {reachable} reachable pregrasps of {object_name} has a free approach",
         )
@@ -166,28 +77,28 @@ def _grasp_plans(robot: Robot, arm_name: str, object_name: str) -> list[GraspGoa
 
 
 def _pickup_object(robot: Robot, arm_name: str, object_name: str) -> None:
-    """One full pick of one object with one arm; raises _StageError on any failure."""
+    """One full pick of one object with one arm; raises StageError on any failure."""
     ctx = bound_context(robot)
     cfg = robot.config
     plans = _grasp_plans(robot, arm_name, object_name)
-    path, index = _plan_to_goals(robot, arm_name, [p.q_pregrasp for p in plans], "plan_to_pregrasp")
+    path, index = plan_to_goals(robot, arm_name, [p.q_pregrasp for p in plans], "plan_to_pregrasp")
     plan = plans[index]
-    _execute_path(robot, arm_name, path, cfg.transit_speed_scale, "move_to_pregrasp")
-    _execute_path(robot, arm_name, plan.approach, cfg.approach_speed_scale, "approach")
+    execute_path(robot, arm_name, path, cfg.transit_speed_scale, "move_to_pregrasp")
+    execute_path(robot, arm_name, plan.approach, cfg.approach_speed_scale, "approach")
     held = ctx.arm(arm_name).grasp(object_name)
     if held != object_name:
         ctx.arm(arm_name).release()
-        _execute_path(robot, arm_name, plan.approach[::-1], cfg.approach_speed_scale, "back_off")
-        raise _StageError("grasp", f"{object_name} not between both fingers after closing")
+        execute_path(robot, arm_name, plan.approach[::-1], cfg.approach_speed_scale, "back_off")
+        raise StageError("grasp", f"{object_name} not between both fingers after closing")
     try:
-        lift = _cartesian(robot, arm_name, [0, 0, 1], cfg.lift_height, "lift", allow_partial=True)
-        _execute_path(robot, arm_name, lift, cfg.approach_speed_scale, "lift")
-    except _StageError:
+        lift = line_path(robot, arm_name, [0, 0, 1], cfg.lift_height, "lift", allow_partial=True)
+        execute_path(robot, arm_name, lift, cfg.approach_speed_scale, "lift")
+    except StageError:
         ctx.arm(arm_name).release()
         raise
     if robot.holding(arm_name) != object_name or not robot.gripper_has(arm_name, object_name):
         ctx.arm(arm_name).release()
-        raise _StageError("lift", f"{object_name} slipped out during the lift")
+        raise StageError("lift", f"{object_name} slipped out during the lift")
 
 
 def pickup(robot: Robot, target: str | None = None, *, arm: str | None = None) -> PrimitiveResult:
@@ -203,12 +114,12 @@ def pickup(robot: Robot, target: str | None = None, *, arm: str | None = None) -
     if not objects:
         result.reason = f"no object matching {target!r} on the worktop"
         return result
-    free_arms = [a for a in _arm_order(robot, arm, None) if robot.holding(a) is None]
+    free_arms = [a for a in arm_order(robot, arm, None) if robot.holding(a) is None]
     if not free_arms:
         result.reason = "every arm is already holding something; place it first"
         return result
     for object_name in objects:
-        for arm_name in _arm_order(robot, arm, object_name):
+        for arm_name in arm_order(robot, arm, object_name):
             if arm_name not in free_arms:
                 continue
             for _ in range(robot.config.max_grasp_rounds):
@@ -217,7 +128,7 @@ def pickup(robot: Robot, target: str | None = None, *, arm: str | None = None) -
                     return _finish(robot, result, t0, sim0)
                 try:
                     _pickup_object(robot, arm_name, object_name)
-                except _StageError as fail:
+                except StageError as fail:
                     _record(result, "pickup", fail.stage, fail.reason, object_name, arm_name)
                     _recover(robot, arm_name, fail.stage)
                     if fail.stage == "grasps":
@@ -244,7 +155,7 @@ def _place_goals(
     arm, cfg, env = robot.arms[arm_name], robot.config, robot.env
     placements = robot.grasp_source.get_placements(destination, object_name)
     if not placements:
-        raise _StageError("placements", f"{object_name} does not fit {destination}")
+        raise StageError("placements", f"{object_name} does not fit {destination}")
     T_object_ee = object_in_hand(env, arm, object_name)
     ee_tsrs = placement_hand_tsrs(placements, T_object_ee)
     is_valid = robot.collision_checker(arm_name).is_valid
@@ -261,7 +172,7 @@ def _place_goals(
             crowding = _crowding(drop_xy, occupied, cfg.drop_spacing)
             scored.append((crowding, float(np.linalg.norm(q - q_now)), q))
     if not scored:
-        raise _StageError("placements", f"no collision-free IK over {destination}")
+        raise StageError("placements", f"no collision-free IK over {destination}")
     # Drop where nothing lies yet (objects dropped onto a pile can stack above the rim),
     # then prefer the goals nearest in joint space.
     scored.sort(key=lambda s: (s[0], s[1]))
@@ -307,7 +218,7 @@ def place(
     ctx = bound_context(robot)
     t0, sim0 = time.perf_counter(), ctx.time
     result = PrimitiveResult(False, "place")
-    holding = [(a, robot.holding(a)) for a in _arm_order(robot, arm, None)]
+    holding = [(a, robot.holding(a)) for a in arm_order(robot, arm, None)]
     held = [(a, o) for a, o in holding if o is not None]
     if not held:
         result.reason = "not holding anything"
@@ -327,9 +238,9 @@ def place(
             return _finish(robot, result, t0, sim0)
         try:
             goals = _place_goals(robot, arm_name, object_name, dest)
-            path, _ = _plan_to_goals(robot, arm_name, goals, "plan_to_place")
-            _execute_path(robot, arm_name, path, cfg.transit_speed_scale, "transport")
-        except _StageError as fail:
+            path, _ = plan_to_goals(robot, arm_name, goals, "plan_to_place")
+            execute_path(robot, arm_name, path, cfg.transit_speed_scale, "transport")
+        except StageError as fail:
             _record(result, "place", fail.stage, fail.reason, object_name, arm_name)
             if robot.holding(arm_name) is None or not robot.gripper_has(arm_name, object_name):
                 ctx.arm(arm_name).release()
@@ -345,7 +256,7 @@ def place(
             continue
         ctx.arm(arm_name).release()
         ctx.advance(cfg.settle_time if ctx.physics else 0.0)
-        _try_retreat(robot, arm_name, cfg.retreat_height)
+        try_retreat(robot, arm_name, cfg.retreat_height)
         if _verify_placed(robot, object_name, dest):
             result.success = True
         else:
@@ -363,19 +274,19 @@ def go_home(robot: Robot, *, arm: str | None = None) -> PrimitiveResult:
     ctx = bound_context(robot)
     t0, sim0 = time.perf_counter(), ctx.time
     result = PrimitiveResult(True, "go_home")
-    for arm_name in _arm_order(robot, arm, None):
+    for arm_name in arm_order(robot, arm, None):
         home = robot.home_configuration(arm_name)
         if np.max(np.abs(robot.arms[arm_name].get_joint_positions() - home)) < 1e-3:
             continue
         for round_ in range(2):
             try:
-                path, _ = _plan_to_goals(robot, arm_name, [home], "plan_home")
-                _execute_path(robot, arm_name, path, robot.config.transit_speed_scale, "go_home")
+                path, _ = plan_to_goals(robot, arm_name, [home], "plan_home")
+                execute_path(robot, arm_name, path, robot.config.transit_speed_scale, "go_home")
                 break
-            except _StageError as fail:
+            except StageError as fail:
                 _record(result, "go_home", fail.stage, fail.reason, None, arm_name)
                 if round_ == 0:
-                    _try_retreat(robot, arm_name, robot.config.retreat_height)
+                    try_retreat(robot, arm_name, robot.config.retreat_height)
         else:
             result.success = False
             result.arm = arm_name
@@ -399,7 +310,7 @@ def _recover(robot: Robot, arm_name: str, stage: str) -> None:
             if gripper is not None and gripper.get_position() > 0.05:
                 ctx.arm(arm_name).release()
         if stage not in ("grasps", "plan_to_pregrasp"):
-            _try_retreat(robot, arm_name, robot.config.retreat_height)
+            try_retreat(robot, arm_name, robot.config.retreat_height)
     except Exception:
         logger.exception("recovery on %s failed", arm_name)
 

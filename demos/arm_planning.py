@@ -1,6 +1,6 @@
 """CBiRRT motion planning on the Franka: configurations, poses, TSRs, constraints, retiming.
 
-Run headless (needs the Menagerie Panda: export MENAGERIE_ROOT=$(realpath ../shared/menagerie)):
+Run headless (needs the Menagerie Panda: export MENAGERIE_ROOT=/path/to/mujoco_menagerie):
 
     uv run python demos/arm_planning.py
 """

@@ -16,6 +16,9 @@ on fresh contexts (the machine may be shared: the table shows every round and th
     uv run python scripts/bench_execution.py --part carry --seeds 5
     uv run python scripts/bench_execution.py --part ticks --rounds 3
 
+Set ``MENAGERIE_ROOT`` to a MuJoCo Menagerie checkout (or let mujoco-menagerie download the
+models). Progress bars go to stderr when it is a terminal.
+
 Diagnosis flags (not the shipped setup): ``--palm-clearance M`` overrides the grasp templates'
 palm clearance, ``--timestep S`` the physics timestep; docs/execution.md explains why.
 """
@@ -23,7 +26,6 @@ palm clearance, ``--timestep S`` the physics timestep; docs/execution.md explain
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import math
 import os
@@ -32,14 +34,16 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from tqdm import tqdm
 
+from mj_manipulator.apps.robots import build_robot as build_named_robot
 from mj_manipulator.core.transforms import pose_inverse, rotation_log
 from mj_manipulator.skills import primitives
 
-ROBOTS = {
-    "franka": ("mj_manipulator.demos.franka_setup", "build_franka_robot", "Franka hand"),
-    "iiwa14": ("mj_manipulator.demos.iiwa14_setup", "build_iiwa14_robot", "Robotiq 2F-85"),
-}
+#: Progress bars go to stderr and switch themselves off when it is not a terminal.
+PROGRESS = {"file": sys.stderr, "disable": None, "leave": False}
+#: The bundled robots (``mj_manipulator.apps.robots``) and the gripper each one carries.
+GRIPPERS = {"franka": "Franka hand", "iiwa14": "Robotiq 2F-85"}
 CAN_SCENE = {"objects": {"can": 1}, "fixtures": {}}
 #: Largest allowed change of the can's position in the hand frame (m).
 SLIP_LIMIT = 0.005
@@ -49,8 +53,7 @@ MIN_PATH_LENGTH = 0.5
 
 def build_robot(name: str, seed: int, timestep: float | None = None):
     """Build a bundled robot with one can on the worktop (optionally another physics timestep)."""
-    module_name, factory, _ = ROBOTS[name]
-    robot = getattr(importlib.import_module(module_name), factory)(CAN_SCENE, seed=seed)
+    robot = build_named_robot(name, CAN_SCENE, seed=seed)
     if timestep is not None:
         robot.env.model.opt.timestep = timestep
     return robot
@@ -240,16 +243,15 @@ def run_carry(
     )
     for name in names:
         robot = build_robot(name, seeds[0], timestep)
-        for seed in seeds:
+        for seed in tqdm(seeds, desc=f"carry {name}", unit="seed", **PROGRESS):
             trial = carry_trial(robot, name, seed, distance, palm_clearance)
             trials.append(trial)
-            print(
+            tqdm.write(
                 f"{name:<8}{seed:>5}{'yes' if trial.picked else 'no':>8}"
                 f"{'yes' if trial.held_after else 'no':>6}{trial.end_shift_mm:>8.2f}"
                 f"{trial.max_shift_mm:>8.2f}{trial.end_rotation_deg:>8.2f}"
                 f"{trial.path_length:>8.2f}{trial.peak_ee_speed:>7.2f}"
-                f"{trial.tick_wall_p95_ms:>9.2f}{trial.tick_cpu_p95_ms:>8.2f}  {trial.reason}",
-                flush=True,
+                f"{trial.tick_wall_p95_ms:>9.2f}{trial.tick_cpu_p95_ms:>8.2f}  {trial.reason}"
             )
     return trials
 
@@ -270,7 +272,7 @@ def summarise_carry(trials: list[CarryTrial], names: list[str]) -> str:
         peaks = [t.max_shift_mm for t in picked if math.isfinite(t.max_shift_mm)]
         paths = [t.path_length for t in picked if t.path_length > 0]
         lines.append(
-            f"{name:<8}{ROBOTS[name][2]:<15}{len(picked):>5}/{len(mine):<2}"
+            f"{name:<8}{GRIPPERS[name]:<15}{len(picked):>5}/{len(mine):<2}"
             f"{len(carried):>6}/{len(picked):<2}{len(slips):>7}"
             f"{max(ends, default=math.nan):>12.2f}{max(peaks, default=math.nan):>13.2f}"
             f"{min(paths, default=math.nan):>12.2f}"
@@ -331,7 +333,8 @@ def run_ticks(
         trajectories = _tick_trajectories(robot, arm_name)
         for physics in (True, False):
             summary = TickSummary(name, "physics" if physics else "kinematic")
-            for _ in range(rounds):
+            mode = "physics" if physics else "kinematic"
+            for _ in tqdm(range(rounds), desc=f"ticks {name} {mode}", unit="round", **PROGRESS):
                 robot.home_now()
                 with robot.session(physics=physics) as ctx:
                     meter = TickMeter(ctx)
@@ -389,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the carry test and/or the tick-cost benchmark and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--part", choices=("all", "carry", "ticks"), default="all")
-    parser.add_argument("--robot", choices=("all", *ROBOTS), default="all")
+    parser.add_argument("--robot", choices=("all", *GRIPPERS), default="all")
     parser.add_argument("--seeds", type=int, default=20, help="carry trials per gripper")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--carry-distance", type=float, default=0.35, help="m, straight line")
@@ -409,8 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.carry_distance > 0:
         parser.error("--carry-distance must be > 0")
     logging.basicConfig(level=logging.ERROR)
-    os.environ.setdefault("MENAGERIE_ROOT", "/work/shared/menagerie")
-    names = list(ROBOTS) if args.robot == "all" else [args.robot]
+    names = list(GRIPPERS) if args.robot == "all" else [args.robot]
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
     if args.part in ("all", "carry"):

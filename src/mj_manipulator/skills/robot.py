@@ -9,23 +9,29 @@ from __future__ import annotations
 
 import contextlib
 import logging
-from collections.abc import Iterator, Mapping
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Iterator, Mapping
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from mj_manipulator.collision.checker import CollisionChecker
 from mj_manipulator.skills import primitives
 from mj_manipulator.skills.grasp_sources import CatalogGraspSource, Surface
+from mj_manipulator.skills.primitive_types import bound_context
 from mj_manipulator.skills.primitives import PrimitiveConfig, PrimitiveResult
 
 if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.collision.grasp_manager import GraspManager
+    from mj_manipulator.core.protocols import ExecutionContext
+    from mj_manipulator.execution.sim_context import SimContext
     from mj_manipulator.model.arm import Arm
     from mj_manipulator.scenarios import WorktopPose
     from mj_manipulator.world.environment import Environment
 
 logger = logging.getLogger(__name__)
+
+#: Called with every finished primitive's result (see :meth:`RobotBase.add_result_listener`).
+ResultListener = Callable[[PrimitiveResult], None]
 
 
 class RobotBase:
@@ -49,9 +55,10 @@ class RobotBase:
         self.config = config or PrimitiveConfig()
         self.name = name
         self.rng = np.random.default_rng(seed)
-        self.ctx: Any = None
+        self.ctx: ExecutionContext | None = None
         self.last_result: PrimitiveResult | None = None
         self.history: list[PrimitiveResult] = []
+        self._result_listeners: list[ResultListener] = []
         self._checkers: dict[str, CollisionChecker] = {}
         self._grasp_source: CatalogGraspSource | None = None
 
@@ -65,14 +72,14 @@ class RobotBase:
         raise NotImplementedError(f"{type(self).__name__} must implement reset(scene)")
 
     # ------------------------------------------------------------------ context
-    def bind(self, ctx: Any) -> None:
+    def bind(self, ctx: ExecutionContext) -> None:
         """Use ``ctx`` (a SimContext or HardwareContext) for all motion."""
         self.ctx = ctx
 
     @contextlib.contextmanager
     def session(
         self, *, physics: bool = True, viewer: str | None = None, realtime: bool = False
-    ) -> Iterator[Any]:
+    ) -> Iterator[SimContext]:
         """``with robot.session(physics=True) as ctx:`` — a bound SimContext over the robot."""
         from mj_manipulator.execution.sim_context import SimContext
 
@@ -87,7 +94,9 @@ class RobotBase:
             control_dt=self.control_dt,
         )
         with ctx:
-            self.bind(ctx)
+            # SimContext implements ExecutionContext, but pyright rejects it: its ownership
+            # registry's acquire() takes an OwnerLevel where the protocol says int.
+            self.bind(cast("ExecutionContext", ctx))
             try:
                 yield ctx
             finally:
@@ -95,17 +104,44 @@ class RobotBase:
 
     control_dt: float = 0.008
 
-    def _require_ctx(self) -> Any:
-        if self.ctx is None:
-            raise RuntimeError(
-                "robot has no execution context; use `with robot.session() as ctx:` or bind(ctx)"
-            )
-        return self.ctx
+    def _require_ctx(self) -> ExecutionContext:
+        return bound_context(self)
 
     def _exclusive(self) -> contextlib.AbstractContextManager:
         """Own the simulation for one primitive (pauses a background loop, if any)."""
         paused = getattr(self._require_ctx(), "paused", None)
         return paused() if paused is not None else contextlib.nullcontext()
+
+    # ------------------------------------------------------------------ results
+    def add_result_listener(self, listener: ResultListener) -> None:
+        """Call ``listener(result)`` with the PrimitiveResult of every primitive that finishes.
+
+        That is every pickup, place and go_home that got as far as trying (including the
+        go_home a failed pickup runs to recover); requests refused up front (nothing held,
+        unknown target) return their result without recording it. Listeners run in the
+        thread that ran the primitive, in the order they were added.
+        """
+        if not callable(listener):
+            raise TypeError(f"listener must be callable, got {type(listener).__name__}")
+        self._result_listeners.append(listener)
+
+    def remove_result_listener(self, listener: ResultListener) -> None:
+        """Stop calling ``listener``; a listener that was never added is ignored."""
+        with contextlib.suppress(ValueError):
+            self._result_listeners.remove(listener)
+
+    def record_result(self, result: PrimitiveResult) -> None:
+        """Keep a finished primitive's result (``last_result``, ``history``); tell the listeners.
+
+        A listener that raises is logged and skipped: reporting never fails a primitive.
+        """
+        self.last_result = result
+        self.history.append(result)
+        for listener in list(self._result_listeners):
+            try:
+                listener(result)
+            except Exception:
+                logger.exception("result listener %r raised", listener)
 
     # ------------------------------------------------------------------ services
     @property

@@ -46,7 +46,13 @@ class KinematicLimits:
 
 @dataclass
 class PlanningDefaults:
-    """Defaults the Arm's planning methods use when a call does not override them."""
+    """Defaults the Arm's planning methods use when a call does not override them.
+
+    This is the one place these defaults are set: ``CBiRRTConfig`` takes its defaults for
+    the same fields from here, and ``CBiRRTConfig.from_planning_defaults`` maps an arm's
+    values onto the planner field by field. ``seed`` is used by the arm only (the planner
+    gets it per call). Every other planner knob has its default in ``CBiRRTConfig``.
+    """
 
     timeout: float = 5.0
     max_iterations: int = 20000

@@ -23,7 +23,7 @@ Guarantees of a returned path (a polyline of waypoints):
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mj_manipulator.planning.cbirrt import CBiRRT, CBiRRTConfig
 from mj_manipulator.planning.certify import ClearanceCertifier
@@ -33,6 +33,9 @@ from mj_manipulator.planning.lever_arms import EdgeResolution, compute_lever_arm
 from mj_manipulator.planning.motion_validator import MotionValidator
 from mj_manipulator.planning.pair_certifier import PairwiseCertifier
 from mj_manipulator.planning.result import PlanningResult, PlanStatus
+
+if TYPE_CHECKING:  # pragma: no cover - imported lazily at run time (see __getattr__)
+    from mj_manipulator.planning.arm_planner import plan_for_arm
 
 _LAZY = {"plan_for_arm": "mj_manipulator.planning.arm_planner"}
 

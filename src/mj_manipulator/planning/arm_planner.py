@@ -24,6 +24,7 @@ from mj_manipulator.planning.cbirrt import CBiRRT, CBiRRTConfig
 from mj_manipulator.planning.joint_space import JointSpace
 from mj_manipulator.planning.lever_arms import geom_lever_arms
 from mj_manipulator.planning.pair_certifier import PairwiseCertifier
+from mj_manipulator.planning.plan_arguments import check_timeout
 from mj_manipulator.planning.result import PlanningResult
 from mj_manipulator.trajectory.trajectory import Trajectory
 from mj_manipulator.tsr import TSR
@@ -111,14 +112,15 @@ class ArmPlanningContext:
             model, posed, self.arm.joint_ids, attached_bodies=self._carriers(held)
         )
         g1, g2, allowance = self.checker.distance_pairs()
-        self._lever_arms = R.max(axis=0)
+        lever_arms = R.max(axis=0)
+        self._lever_arms = lever_arms
         self._certifier = PairwiseCertifier(
             model, self.checker.forward, g1, g2, allowance, R, owner, self.space, self.arm.joint_ids
         )
         logger.debug(
             "planning context for %r: lever arms %s, %d certified pairs, held %s",
             self.arm.name,
-            np.round(self._lever_arms, 3),
+            np.round(lever_arms, 3),
             g1.size,
             list(held),
         )
@@ -128,18 +130,24 @@ class ArmPlanningContext:
         """Current per-joint lever arms (m/rad) including held objects."""
         if self._lever_arms is None:
             self.sync()
-        return self._lever_arms
+        lever_arms = self._lever_arms
+        if lever_arms is None:  # sync always rebuilds on first use
+            raise RuntimeError("the planning context has no lever arms after sync")
+        return lever_arms
 
     # ----------------------------------------------------------------- planning
     def _ik(self, pose: np.ndarray, q_init: np.ndarray | None) -> list[np.ndarray]:
-        return list(self.arm.ik_solver.solve_valid(pose, q_init))
+        solver = self.arm.ik_solver
+        if solver is None:
+            raise ValueError(f"arm {self.arm.name!r} has no IK solver")
+        return list(solver.solve_valid(pose, q_init))
 
     def planner(self, config: CBiRRTConfig) -> CBiRRT:
         """A CBiRRT bound to this context's checker, certificate, IK and kinematics."""
         return CBiRRT(
             self.space,
             self.checker.is_valid,
-            self._lever_arms,
+            self.lever_arms,
             certifier=self._certifier,
             ik=None if self.arm.ik_solver is None else self._ik,
             fk=self.fork_arm.forward_kinematics,
@@ -162,10 +170,7 @@ class ArmPlanningContext:
         """Plan from ``start`` (default: the live configuration) to the goal side."""
         t0 = time.perf_counter()
         defaults = self.arm.config.planning_defaults
-        if timeout is None:
-            timeout = defaults.timeout
-        if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
-            raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
+        timeout = check_timeout(defaults.timeout if timeout is None else timeout)
         if seed is None:
             seed = getattr(defaults, "seed", None)
         if goal_tsrs is not None and self.arm.ik_solver is None:
@@ -175,7 +180,7 @@ class ArmPlanningContext:
             self.sync()
             q_start = self.arm.get_joint_positions() if start is None else start
             setup = time.perf_counter() - t0
-            remaining = max(1e-6, float(timeout) - setup)
+            remaining = max(1e-6, timeout - setup)
             result = self.planner(config).plan(
                 q_start,
                 goal,

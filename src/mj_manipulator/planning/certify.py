@@ -30,12 +30,27 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
 from mj_manipulator.planning.lever_arms import EdgeResolution
 
 Clearance = Callable[[np.ndarray, float], float]
+
+
+class SegmentCertifier(Protocol):
+    """What the planner needs of a certificate (``reset()`` and ``queries`` are optional)."""
+
+    def certify_segment(
+        self,
+        q_a: np.ndarray,
+        q_b: np.ndarray,
+        deadline: float | None = None,
+        max_samples: int | None = None,
+    ) -> tuple[bool, str]:
+        """(certified, reason) for the straight segment q_a → q_b."""
+        ...
 
 
 class ClearanceCertifier:

@@ -10,6 +10,7 @@ import numpy as np
 
 from mj_manipulator.planning.constraints import ConstraintProjector
 from mj_manipulator.planning.motion_validator import MotionValidator
+from mj_manipulator.planning.result import PlanStatus
 
 IKFunction = Callable[[np.ndarray, np.ndarray | None], Sequence[np.ndarray]]
 
@@ -103,15 +104,18 @@ class EndpointSet:
         return [(q, i) for i, q in enumerate(self.configurations) if self._screen(q)]
 
     def _refill(self, rng: np.random.Generator) -> None:
+        tsrs, ik = self.tsrs, self.ik
+        if tsrs is None or ik is None:
+            raise RuntimeError("only TSR sides (with an ik function) sample configurations")
         open_idx = np.flatnonzero(~self._point_done)
         k = int(open_idx[rng.integers(open_idx.size)])
-        tsr = self.tsrs[k]
+        tsr = tsrs[k]
         if _is_point_tsr(tsr):
             self._point_done[k] = True
         pose = np.asarray(tsr.sample(rng), dtype=float)
         self.stats.pose_samples += 1
         self.stats.ik_calls += 1
-        solutions = self.ik(pose, self.q_reference)
+        solutions = ik(pose, self.q_reference)
         self._pending.extend((np.asarray(q, dtype=float), k) for q in solutions)
 
     def sample_roots(self, rng: np.random.Generator) -> list[tuple[np.ndarray, int]]:
@@ -130,3 +134,28 @@ class EndpointSet:
             if self._screen(q):
                 out.append((q, k))
         return out
+
+
+def endpoint_failure(side: EndpointSet, which: str) -> tuple[PlanStatus, str]:
+    """Status and message for a side (``which``: "start" or "goal") with no usable root."""
+    st = side.stats
+    if which == "start":
+        if st.in_collision:
+            return PlanStatus.START_IN_COLLISION, "every start configuration is in collision"
+        if st.violates_constraint:
+            return PlanStatus.CONSTRAINT_VIOLATED, "no start configuration meets the constraints"
+        if side.is_sampled and st.candidates == 0:
+            return PlanStatus.NO_IK, "no IK solution for any start TSR sample"
+        return PlanStatus.INVALID_INPUT, "every start configuration is outside the joint limits"
+    if side.is_sampled and st.candidates == 0:
+        return PlanStatus.NO_IK, f"IK found no solution for {st.pose_samples} goal pose samples"
+    if st.in_collision:
+        return (
+            PlanStatus.GOAL_IN_COLLISION,
+            f"all {st.in_collision} goal configurations inside the limits are in collision",
+        )
+    if st.violates_constraint:
+        return PlanStatus.CONSTRAINT_VIOLATED, "no goal configuration meets the constraints"
+    if side.is_sampled:
+        return PlanStatus.GOAL_UNREACHABLE, "every IK solution is outside the joint limits"
+    return PlanStatus.INVALID_INPUT, "every goal configuration is outside the joint limits"

@@ -80,7 +80,7 @@ def _validate_chain(model: mujoco.MjModel, joint_ids: np.ndarray) -> None:
 def geom_lever_arms(
     model: mujoco.MjModel,
     data: mujoco.MjData,
-    joint_ids: Sequence[int],
+    joint_ids: Sequence[int] | np.ndarray,
     *,
     attached_bodies: Mapping[int, int] | None = None,
     extra_radius: float = 0.0,
@@ -166,7 +166,7 @@ def geom_lever_arms(
 def compute_lever_arms(
     model: mujoco.MjModel,
     data: mujoco.MjData,
-    joint_ids: Sequence[int],
+    joint_ids: Sequence[int] | np.ndarray,
     *,
     attached_bodies: Mapping[int, int] | None = None,
     extra_radius: float = 0.0,

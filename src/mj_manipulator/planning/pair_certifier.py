@@ -34,7 +34,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from mj_manipulator.collision.checker import BoundRows, PairBounds
+from mj_manipulator.collision.pair_bounds import BoundRows, PairBounds
 from mj_manipulator.planning.joint_space import JointSpace
 
 #: Twist arm given to moving geoms a partial sample did not fill: any motion then gets
@@ -94,7 +94,7 @@ class PairwiseCertifier:
         geom_levers: np.ndarray,
         geom_owner: np.ndarray,
         space: JointSpace,
-        joint_ids: Sequence[int],
+        joint_ids: Sequence[int] | np.ndarray,
         *,
         tolerance: float = 0.0,
         min_displacement: float = 1e-6,

@@ -219,7 +219,7 @@ class BiTreeSearch:
                 new = self.add_sampled_roots(tree, side)
                 if new and len(other):
                     j, reached = self.connect(other, tree.node(new[0]))
-                    if reached:
+                    if reached and j is not None:
                         return (new[0], j) if k == 0 else (j, new[0])
             empty = [k for k in (0, 1) if len(trees[k]) == 0]
             for k in empty:
@@ -233,7 +233,7 @@ class BiTreeSearch:
             i_new, _ = self.extend(trees[a], space.sample(rng))
             if i_new is not None:
                 j, reached = self.connect(trees[1 - a], trees[a].node(i_new))
-                if reached:
+                if reached and j is not None:
                     return (i_new, j) if a == 0 else (j, i_new)
             a = 1 - a
             if s.balance_trees and len(trees[a]) > 2 * len(trees[1 - a]):

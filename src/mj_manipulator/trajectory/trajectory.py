@@ -186,8 +186,12 @@ class Trajectory:
             raise ValueError("t must be finite")
         flat = np.clip(np.atleast_1d(times).ravel(), 0.0, self.duration)
         if len(self) == 1:
-            arrays = (self.positions, self.velocities, self.accelerations)
-            out = tuple(np.repeat(a[:1], flat.shape[0], axis=0) for a in arrays)
+            count = flat.shape[0]
+            out = (
+                np.repeat(self.positions[:1], count, axis=0),
+                np.repeat(self.velocities[:1], count, axis=0),
+                np.repeat(self.accelerations[:1], count, axis=0),
+            )
         else:
             out = self._interpolate(flat)
         if times.ndim == 0:

@@ -119,7 +119,7 @@ class TestFrankaFactory:
         spec = _panda_spec(panda_dir)
         with pytest.raises(ValueError, match="already has a site"):
             add_franka_ee_site(spec)
-        with pytest.raises(ValueError, match="not found"):
+        with pytest.raises(ValueError, match="no body named 'left/hand'"):
             add_franka_ee_site(spec, site_name="other", prefix="left/")
 
 

@@ -169,7 +169,7 @@ def test_add_subtree_gravcomp(iiwa14_dir):
     model = spec.compile()
     assert model.body_gravcomp[model.body("link6").id] == 1.0
     assert model.body_gravcomp[model.body("link4").id] == 0.0
-    with pytest.raises(ValueError, match="root_body 'nope' not found"):
+    with pytest.raises(ValueError, match="root_body: no body named 'nope'"):
         add_subtree_gravcomp(spec, "nope")
 
 

@@ -10,17 +10,14 @@ decompose), and an end joint needs only one EAIK robot.
 from __future__ import annotations
 
 import logging
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from mj_manipulator.arms.factory import ArmDescription, arm_factory
-from mj_manipulator.core.mujoco_model import add_subtree_gravcomp
+from mj_manipulator.core.mujoco_model import add_subtree_gravcomp, name_to_id, spec_body
+from mj_manipulator.core.validation import non_negative, positive
 from mj_manipulator.grippers.franka import FRANKA_HAND_BODY, FRANKA_PALM_OFFSET_FROM_HAND
-
-if TYPE_CHECKING:  # pragma: no cover
-    pass
 
 logger = logging.getLogger(__name__)
 
@@ -58,24 +55,15 @@ FRANKA = ArmDescription(
 )
 
 
-def _body(spec: mujoco.MjSpec, name: str) -> mujoco.MjsBody:
-    body = spec.body(name)
-    if body is None:
-        raise ValueError(f"body {name!r} not found in the spec (wrong prefix?)")
-    return body
-
-
 def add_franka_ee_site(
     spec: mujoco.MjSpec, site_name: str = FRANKA_EE_SITE, prefix: str = ""
 ) -> mujoco.MjsSite:
     """Add the grasp site on ``hand`` at the palm (z = approach, y = finger opening)."""
     if spec.site(prefix + site_name) is not None:
         raise ValueError(f"the spec already has a site named {prefix + site_name!r}")
-    site = _body(spec, prefix + FRANKA_HAND_BODY).add_site()
-    site.name = prefix + site_name
-    site.pos = [0.0, 0.0, FRANKA_PALM_OFFSET_FROM_HAND]
-    site.quat = [1.0, 0.0, 0.0, 0.0]
-    return site
+    return spec_body(spec, prefix + FRANKA_HAND_BODY).add_site(
+        name=prefix + site_name, pos=[0.0, 0.0, FRANKA_PALM_OFFSET_FROM_HAND], quat=[1, 0, 0, 0]
+    )
 
 
 def add_franka_gravcomp(spec: mujoco.MjSpec, prefix: str = "") -> int:
@@ -85,7 +73,7 @@ def add_franka_gravcomp(spec: mujoco.MjSpec, prefix: str = "") -> int:
 
 def add_franka_finger_exclude(spec: mujoco.MjSpec, prefix: str = "") -> None:
     """Exclude left_finger/right_finger contacts (they interpenetrate on an empty close)."""
-    left, right = (_body(spec, prefix + n).name for n in FRANKA_FINGER_BODIES)
+    left, right = (spec_body(spec, prefix + n).name for n in FRANKA_FINGER_BODIES)
     exclude = spec.add_exclude()
     exclude.bodyname1 = left
     exclude.bodyname2 = right
@@ -95,11 +83,11 @@ def add_franka_pad_friction(
     spec: mujoco.MjSpec, sliding: float = 1.5, torsional: float = 0.05, prefix: str = ""
 ) -> int:
     """Set sliding/torsional friction on every colliding finger geom; returns how many."""
-    if not sliding > 0 or not torsional >= 0:
-        raise ValueError(f"need sliding > 0 and torsional >= 0, got {sliding}, {torsional}")
+    sliding = positive(sliding, "sliding")
+    torsional = non_negative(torsional, "torsional")
     count = 0
     for name in FRANKA_FINGER_BODIES:
-        for geom in _body(spec, prefix + name).geoms:
+        for geom in spec_body(spec, prefix + name).geoms:
             if geom.contype or geom.conaffinity:
                 friction = np.array(geom.friction, dtype=float)
                 friction[0], friction[1] = sliding, torsional
@@ -129,16 +117,11 @@ def fix_franka_grip_force(
     term limits free closing to roughly ``closing_speed`` (m/s); it is stable with the
     implicit / implicitfast integrators (the Menagerie default). Returns the actuator id.
     """
-    if not target_force > 0:
-        raise ValueError(f"target_force must be > 0, got {target_force}")
-    if not overshoot > 0:
-        raise ValueError(f"overshoot must be > 0, got {overshoot}")
-    if not closing_speed > 0:
-        raise ValueError(f"closing_speed must be > 0, got {closing_speed}")
+    target_force = positive(target_force, "target_force")
+    overshoot = positive(overshoot, "overshoot")
+    closing_speed = positive(closing_speed, "closing_speed")
     name = prefix + FRANKA_GRIPPER_ACTUATOR
-    aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-    if aid < 0:
-        raise ValueError(f"model has no actuator named {name!r}")
+    aid = name_to_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name, "actuator")
     if model.actuator_trntype[aid] != mujoco.mjtTrn.mjTRN_TENDON:
         raise ValueError(f"actuator {name!r} must drive a tendon")
     lo, hi = (float(v) for v in model.actuator_ctrlrange[aid])

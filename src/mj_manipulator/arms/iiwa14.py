@@ -9,17 +9,12 @@ elbow (joint 4) does not work.
 
 from __future__ import annotations
 
-import math
-from typing import TYPE_CHECKING
-
 import mujoco
 import numpy as np
 
 from mj_manipulator.arms.factory import ArmDescription, arm_factory
-from mj_manipulator.core.mujoco_model import add_subtree_gravcomp
-
-if TYPE_CHECKING:  # pragma: no cover
-    pass
+from mj_manipulator.core.mujoco_model import add_subtree_gravcomp, spec_body
+from mj_manipulator.core.validation import number
 
 IIWA14_JOINT_NAMES = tuple(f"joint{i}" for i in range(1, 8))
 IIWA14_ACTUATOR_NAMES = tuple(f"actuator{i}" for i in range(1, 8))
@@ -57,18 +52,12 @@ def add_iiwa14_ee_site(
     prefix: str = "",
 ) -> mujoco.MjsSite:
     """Add a site on ``link7`` at ``offset`` metres along the flange z beyond the flange."""
-    if not math.isfinite(offset):
-        raise ValueError(f"offset must be finite, got {offset}")
+    offset = number(offset, "offset")
     if spec.site(prefix + site_name) is not None:
         raise ValueError(f"the spec already has a site named {prefix + site_name!r}")
-    body = spec.body(prefix + IIWA14_TIP_BODY)
-    if body is None:
-        raise ValueError(f"body {prefix + IIWA14_TIP_BODY!r} not found in the spec (prefix?)")
-    site = body.add_site()
-    site.name = prefix + site_name
-    site.pos = [0.0, 0.0, IIWA14_FLANGE_Z + float(offset)]
-    site.quat = [1.0, 0.0, 0.0, 0.0]
-    return site
+    return spec_body(spec, prefix + IIWA14_TIP_BODY).add_site(
+        name=prefix + site_name, pos=[0.0, 0.0, IIWA14_FLANGE_Z + offset], quat=[1, 0, 0, 0]
+    )
 
 
 def add_iiwa14_gravcomp(spec: mujoco.MjSpec, prefix: str = "") -> int:

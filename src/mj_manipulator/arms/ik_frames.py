@@ -11,7 +11,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from mj_manipulator.core.transforms import validate_pose
+from mj_manipulator.core.transforms import make_pose, pose_inverse, validate_pose
+from mj_manipulator.core.validation import vector
 
 #: Fast pose validation used at IK entry points (the same function as validate_pose).
 check_pose = validate_pose
@@ -19,14 +20,18 @@ check_pose = validate_pose
 
 def check_configuration(q, dof: int, name: str = "q_init") -> np.ndarray:
     """Return ``q`` as a finite float vector of length ``dof`` or raise naming ``name``."""
-    if q is None or isinstance(q, (str, bytes)):
-        raise TypeError(f"{name} must be an array of {dof} joint values")
-    arr = np.asarray(q, dtype=float)
-    if arr.shape != (dof,):
-        raise ValueError(f"{name} must have shape ({dof},), got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} contains NaN or inf: {arr}")
-    return arr
+    return vector(q, name, dof)
+
+
+def check_joint_limits(joint_limits, dof: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)`` as two float vectors of length ``dof``, or a ValueError."""
+    lower, upper = (np.asarray(a, dtype=float).reshape(-1) for a in joint_limits)
+    if lower.shape != (dof,) or upper.shape != (dof,):
+        raise ValueError(
+            f"joint_limits must be (lower, upper) arrays of length {dof}, got "
+            f"{lower.shape} and {upper.shape}"
+        )
+    return lower, upper
 
 
 def check_rigid_offset(offset, name: str = "tcp_offset") -> np.ndarray | None:
@@ -53,13 +58,7 @@ class BaseFrameTarget:
         self.base_body_id = int(base_body_id)
         tcp = check_rigid_offset(tcp_offset)
         self.tcp_offset = tcp
-        if tcp is None:
-            self._tcp_inv = None
-        else:
-            inv = np.eye(4)
-            inv[:3, :3] = tcp[:3, :3].T
-            inv[:3, 3] = -tcp[:3, :3].T @ tcp[:3, 3]
-            self._tcp_inv = inv
+        self._tcp_inv = None if tcp is None else pose_inverse(tcp)
         # views into the live data (MjData arrays are never reallocated)
         self._base_xmat = data.xmat[self.base_body_id]
         self._base_xpos = data.xpos[self.base_body_id]
@@ -68,11 +67,7 @@ class BaseFrameTarget:
 
     def world_to_base(self) -> np.ndarray:
         """Inverse of the base body's live world pose (a new 4x4)."""
-        R = self._base_xmat.reshape(3, 3)
-        out = np.eye(4)
-        out[:3, :3] = R.T
-        out[:3, 3] = -(R.T @ self._base_xpos)
-        return out
+        return pose_inverse(make_pose(self._base_xmat, self._base_xpos))
 
     def base_key(self) -> tuple[bytes, bytes]:
         """The base body's live world rotation and position as bytes: equal keys, same pose."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import cast
 
 import numpy as np
 
@@ -108,6 +109,8 @@ class JointRanges:
             if idx.size:
                 Qw[:, idx] = self._lo_plus[idx] + np.mod(Q[:, idx] - self._lo_plus[idx], TWO_PI)
             valid = ((Qw >= self._lo_slack) & (Qw <= self._hi_slack)).all(axis=1)
+        # numpy's stubs type all(axis=...) as bool | array; on 2-D input it is an array
+        valid = cast(np.ndarray, valid)
         Qw = Qw[valid]
         np.maximum(Qw, self.lower, out=Qw)
         np.minimum(Qw, self.upper, out=Qw)
@@ -195,7 +198,8 @@ class JointRanges:
     def within(self, Q: np.ndarray, tol: float = 0.0) -> np.ndarray:
         """Row mask of configurations inside the limits (widened by ``tol``)."""
         rows = np.asarray(Q, dtype=float)
-        return ((rows >= self.lower - tol) & (rows <= self.upper + tol)).all(axis=1)
+        mask = ((rows >= self.lower - tol) & (rows <= self.upper + tol)).all(axis=1)
+        return cast(np.ndarray, mask)  # numpy's stubs allow a scalar; 2-D input gives an array
 
 
 _PROJECTION = np.random.default_rng(12345).uniform(0.5, 1.5, 64)

@@ -19,9 +19,16 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.arms.chain_extraction import extract_chain
-from mj_manipulator.arms.ik_frames import BaseFrameTarget, check_configuration, check_pose
+from mj_manipulator.arms.ik_frames import (
+    BaseFrameTarget,
+    check_configuration,
+    check_joint_limits,
+    check_pose,
+)
 from mj_manipulator.arms.joint_ranges import JointRanges, order_by_distance
 from mj_manipulator.arms.poe import PoEChain
+from mj_manipulator.core.validation import integer, positive
+from mj_manipulator.core.validation import seed as check_seed
 
 logger = logging.getLogger(__name__)
 
@@ -90,39 +97,17 @@ class NumericalIKSolver:
         )
         self.chain = PoEChain(H, P, R_tip)
         self.dof = H.shape[0]
-        lower, upper = (np.asarray(a, dtype=float).reshape(-1) for a in joint_limits)
-        if lower.shape != (self.dof,) or upper.shape != (self.dof,):
-            raise ValueError(
-                f"joint_limits must be (lower, upper) arrays of length {self.dof}, got "
-                f"{lower.shape} and {upper.shape}"
-            )
-        self.ranges = JointRanges(lower, upper)
-        for name, value in (
-            ("n_restarts", n_restarts),
-            ("max_iterations", max_iterations),
-            ("max_batches", max_batches),
-            ("patience", patience),
-        ):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name} must be a positive int, got {value!r}")
-        for name, value in (
-            ("position_tolerance", position_tolerance),
-            ("rotation_tolerance", rotation_tolerance),
-            ("duplicate_tolerance", duplicate_tolerance),
-            ("damping", damping),
-        ):
-            if not value > 0:
-                raise ValueError(f"{name} must be > 0, got {value!r}")
-        self.n_restarts = int(n_restarts)
-        self.max_iterations = int(max_iterations)
-        self.max_batches = int(max_batches)
-        self.patience = int(patience)
-        self.position_tolerance = float(position_tolerance)
-        self.rotation_tolerance = float(rotation_tolerance)
-        self.duplicate_tolerance = float(duplicate_tolerance)
-        self.damping = float(damping)
+        self.ranges = JointRanges(*check_joint_limits(joint_limits, self.dof))
+        self.n_restarts = integer(n_restarts, "n_restarts", minimum=1)
+        self.max_iterations = integer(max_iterations, "max_iterations", minimum=1)
+        self.max_batches = integer(max_batches, "max_batches", minimum=1)
+        self.patience = integer(patience, "patience", minimum=1)
+        self.position_tolerance = positive(position_tolerance, "position_tolerance")
+        self.rotation_tolerance = positive(rotation_tolerance, "rotation_tolerance")
+        self.duplicate_tolerance = positive(duplicate_tolerance, "duplicate_tolerance")
+        self.damping = positive(damping, "damping")
         self.frame = BaseFrameTarget(model, data, base_body_id, tcp_offset)
-        self._rng = np.random.default_rng(seed)
+        self._rng = np.random.default_rng(check_seed(seed))
         self._starts = self._draw_starts(self.n_restarts - 1)
         self._eye = np.eye(self.dof)
 
@@ -191,13 +176,9 @@ class NumericalIKSolver:
                 keep.append(i)
         return Qw[keep]
 
-    def _solve(self, pose, q_init, max_solutions) -> list[np.ndarray]:
-        if max_solutions is not None and (
-            isinstance(max_solutions, bool)
-            or not isinstance(max_solutions, (int, np.integer))
-            or max_solutions < 1
-        ):
-            raise ValueError(f"max_solutions must be a positive int or None, got {max_solutions!r}")
+    def _solve(self, pose, q_init, max_solutions: int | None) -> list[np.ndarray]:
+        if max_solutions is not None:
+            max_solutions = integer(max_solutions, "max_solutions", minimum=1)
         T_bs = self.frame.site_in_base(check_pose(pose, "pose")).copy()
         q_ref = self._q_ref(q_init)
         starts = np.vstack([q_ref[None], self._starts])

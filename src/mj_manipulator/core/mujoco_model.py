@@ -29,15 +29,25 @@ def names_of(model: mujoco.MjModel, obj: mujoco.mjtObj) -> list[str]:
     return [n for n in names if n]
 
 
-def name_to_id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, what: str) -> int:
-    """MuJoCo id of a named object, or a ValueError listing the names that exist."""
+def _plural(noun: str) -> str:
+    return noun[:-1] + "ies" if noun.endswith("y") else noun + "s"
+
+
+def name_to_id(
+    model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, what: str, *, argument: str = ""
+) -> int:
+    """MuJoCo id of a named object, or a ValueError listing the names that exist.
+
+    ``what`` names the kind ("joint", "body"); ``argument``, when given, prefixes the
+    message with the argument the name came from (``"left_finger: no body named ..."``).
+    """
+    lead = f"{argument}: " if argument else ""
     if not isinstance(name, str):
-        raise TypeError(f"{what} name must be a string, got {type(name).__name__}")
+        raise TypeError(f"{lead}{what} name must be a string, got {type(name).__name__}")
     idx = mujoco.mj_name2id(model, obj, name)
     if idx < 0:
-        raise ValueError(
-            f"no {what} named {name!r} in the model; {what}s: {names_of(model, obj)[:30]}"
-        )
+        known = names_of(model, obj)[:30]
+        raise ValueError(f"{lead}no {what} named {name!r} in the model; {_plural(what)}: {known}")
     return int(idx)
 
 
@@ -86,13 +96,19 @@ def rigidly_attached(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
     return True
 
 
+def spec_body(spec: mujoco.MjSpec, name: str, *, argument: str = "") -> mujoco.MjsBody:
+    """The spec body named ``name``, or a ValueError listing the bodies (as :func:`name_to_id`)."""
+    body = spec.body(name)
+    if body is None:
+        lead = f"{argument}: " if argument else ""
+        names = [b.name for b in spec.bodies if b.name]
+        raise ValueError(f"{lead}no body named {name!r} in the spec; bodies: {names[:30]}")
+    return body
+
+
 def spec_subtree(spec: mujoco.MjSpec, root_body: str) -> Iterator[mujoco.MjsBody]:
     """The spec body named ``root_body`` and every body below it (depth first)."""
-    body = spec.body(root_body)
-    if body is None:
-        names = [b.name for b in spec.bodies if b.name]
-        raise ValueError(f"root_body {root_body!r} not found in spec; bodies: {names[:30]}")
-    stack = [body]
+    stack = [spec_body(spec, root_body, argument="root_body")]
     while stack:
         b = stack.pop()
         yield b

@@ -117,9 +117,13 @@ def real_array(
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError) as exc:
             raise TypeError(f"{name} must be a numeric array: {exc}") from exc
-    if shape is not None and (
-        arr.ndim != len(shape)
-        or any(s not in (-1, a) for s, a in zip(shape, arr.shape, strict=True))
+    if (
+        shape is not None
+        and arr.shape != shape
+        and (
+            arr.ndim != len(shape)
+            or any(s not in (-1, a) for s, a in zip(shape, arr.shape, strict=True))
+        )
     ):
         want = str(tuple("N" if s == -1 else s for s in shape)).replace("'", "")
         raise ValueError(f"{name} must have shape {want}, got {arr.shape}")

@@ -18,7 +18,8 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.core.free_joints import free_joint_of
-from mj_manipulator.core.mujoco_model import subtree_bodies
+from mj_manipulator.core.mujoco_model import name_to_id, spec_body, subtree_bodies
+from mj_manipulator.core.validation import in_range
 
 logger = logging.getLogger(__name__)
 
@@ -35,14 +36,15 @@ class GripperContacts:
         return self.left & self.right
 
 
-def _body_ids(model: mujoco.MjModel, names: Sequence[str], what: str) -> np.ndarray:
-    ids = []
-    for n in names:
-        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n)
-        if bid < 0:
-            raise ValueError(f"{what}: no body named {n!r} in the model")
-        ids.append(bid)
-    return np.asarray(ids, dtype=int)
+def _ids(
+    model: mujoco.MjModel, obj: mujoco.mjtObj, names: Sequence[str], what: str, argument: str
+) -> np.ndarray:
+    """Ids of the named objects of one kind (a ValueError naming ``argument`` if one is missing)."""
+    return np.array([name_to_id(model, obj, n, what, argument=argument) for n in names], dtype=int)
+
+
+def _body_ids(model: mujoco.MjModel, names: Sequence[str], argument: str) -> np.ndarray:
+    return _ids(model, mujoco.mjtObj.mjOBJ_BODY, names, "body", argument)
 
 
 class ParallelGripper:
@@ -69,20 +71,13 @@ class ParallelGripper:
         self.data = data
         self._hand_type = hand_type
         self.arm_name = arm_name
-        aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator)
-        if aid < 0:
-            names = [model.actuator(i).name for i in range(model.nu)]
-            raise ValueError(f"actuator: no actuator named {actuator!r}; actuators: {names}")
-        self._actuator_id = int(aid)
+        self._actuator_id = name_to_id(
+            model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator, "actuator", argument="actuator"
+        )
         self._ctrl_open = float(ctrl_open)
         self._ctrl_closed = float(ctrl_closed)
-        jids = []
-        for n in mechanism_joints:
-            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)
-            if jid < 0:
-                raise ValueError(f"mechanism_joints: no joint named {n!r} in the model")
-            jids.append(jid)
-        self.mechanism_joint_ids = np.asarray(jids, dtype=int)
+        jids = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, mechanism_joints, "joint", "mechanism_joints")
+        self.mechanism_joint_ids = jids
         self.mechanism_qpos = model.jnt_qposadr[self.mechanism_joint_ids].astype(int)
         self.mechanism_qvel = model.jnt_dofadr[self.mechanism_joint_ids].astype(int)
         table = np.asarray(kinematic_table, dtype=float)
@@ -152,8 +147,7 @@ class ParallelGripper:
 
     def command(self, fraction: float) -> None:
         """Set the actuator to a closing fraction in [0, 1] (physics mode)."""
-        if not 0.0 <= fraction <= 1.0:
-            raise ValueError(f"fraction must be in [0, 1], got {fraction}")
+        fraction = in_range(fraction, "fraction", 0.0, 1.0)
         self.data.ctrl[self._actuator_id] = self._ctrl_open + fraction * (
             self._ctrl_closed - self._ctrl_open
         )
@@ -214,9 +208,9 @@ class ParallelGripper:
         held = self.held_body_ids()
         if object_name is None:
             return bool(held)
-        bid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, object_name)
-        if bid < 0:
-            raise ValueError(f"object_name: no body named {object_name!r}")
+        bid = name_to_id(
+            self.model, mujoco.mjtObj.mjOBJ_BODY, object_name, "body", argument="object_name"
+        )
         return bid in held
 
     def rebind(self, model: mujoco.MjModel, data: mujoco.MjData) -> ParallelGripper:
@@ -250,10 +244,7 @@ def stiffen_finger_contacts(
     """
     count = 0
     for name in finger_bodies:
-        body = spec.body(name)
-        if body is None:
-            raise ValueError(f"finger_bodies: no body named {name!r} in the spec")
-        for geom in body.geoms:
+        for geom in spec_body(spec, name, argument="finger_bodies").geoms:
             if geom.contype or geom.conaffinity:
                 geom.solref = list(solref)
                 geom.solimp = [*solimp, 0.5, 2.0]

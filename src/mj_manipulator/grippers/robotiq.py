@@ -25,6 +25,8 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from mj_manipulator.core.mujoco_model import name_to_id, spec_body
+from mj_manipulator.core.validation import positive
 from mj_manipulator.grippers._robotiq_2f85_trajectory import (
     ROBOTIQ_2F85_TRAJECTORY,
     ROBOTIQ_2F85_TRAJECTORY_JOINTS,
@@ -134,11 +136,11 @@ def fix_robotiq_grip_force(
     ctrl 0 → ``-target`` (open) and ctrl 255 → ``+target`` (close) independent of ``L``, keeping
     the velocity damping. Intermediate controls give intermediate forces, not positions.
     """
-    if not target_tendon_force > 0:
-        raise ValueError(f"target_tendon_force must be > 0, got {target_tendon_force}")
-    aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{prefix}fingers_actuator")
-    if aid < 0:
-        raise ValueError(f"prefix: no actuator named {prefix + 'fingers_actuator'!r}")
+    target_tendon_force = positive(target_tendon_force, "target_tendon_force")
+    aid = name_to_id(
+        model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{prefix}fingers_actuator", "actuator",
+        argument="prefix",
+    )  # fmt: skip
     kv = -float(model.actuator_biasprm[aid, 2]) if damping is None else float(damping)
     span = ROBOTIQ_CTRL_CLOSED - ROBOTIQ_CTRL_OPEN
     model.actuator_gainprm[aid, :] = 0.0
@@ -164,7 +166,7 @@ def add_robotiq_pad_friction(
             geom = spec.geom(f"{prefix}{side}_pad{k}")
             if geom is None:
                 raise ValueError(f"prefix: no geom named {prefix}{side}_pad{k!s} in the spec")
-            geom.friction = [sliding, torsional, rolling]
+            geom.friction = np.array([sliding, torsional, rolling], dtype=float)
             count += 1
     return count
 
@@ -182,12 +184,12 @@ def load_robotiq_2f85_spec(*, site_name: str = ROBOTIQ_GRASP_SITE) -> mujoco.MjS
     from mj_manipulator.world.menagerie import menagerie_file
 
     spec = mujoco.MjSpec.from_file(str(menagerie_file("robotiq_2f85", "2f85.xml")))
-    mount = spec.body(ROBOTIQ_2F85_MOUNT_BODY)
-    site = mount.add_site()
-    site.name = site_name
-    site.pos = [0.0, 0.0, ROBOTIQ_2F85_PALM_OFFSET_FROM_MOUNT]
     # base_mount opens the fingers along x; the palm frame wants y: rotate -90 deg about z.
-    site.quat = [np.sqrt(0.5), 0.0, 0.0, -np.sqrt(0.5)]
+    spec_body(spec, ROBOTIQ_2F85_MOUNT_BODY).add_site(
+        name=site_name,
+        pos=[0.0, 0.0, ROBOTIQ_2F85_PALM_OFFSET_FROM_MOUNT],
+        quat=[np.sqrt(0.5), 0.0, 0.0, -np.sqrt(0.5)],
+    )
     add_robotiq_pad_friction(spec)
     return spec
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mj_manipulator.core.mujoco_model import body_path
+
 #: Entries smaller than this are set to exactly zero (EAIK compares geometry exactly).
 SNAP_TOL = 1e-9
 
@@ -18,17 +20,14 @@ def snap_small(x: np.ndarray, tol: float = SNAP_TOL) -> np.ndarray:
 
 def chain_joint_ids(model: mujoco.MjModel, tip_body_id: int, base_body_id: int) -> list[int]:
     """Joint ids between ``base_body_id`` (exclusive) and ``tip_body_id``, root first."""
-    path = []
-    body = int(tip_body_id)
-    while body != int(base_body_id):
-        if body == 0:
-            raise ValueError(
-                f"base_body_id {base_body_id} is not an ancestor of body {tip_body_id}"
-            )
+    bodies = body_path(model, tip_body_id, base_body_id)
+    if bodies is None:
+        raise ValueError(f"base_body_id {base_body_id} is not an ancestor of body {tip_body_id}")
+    joints: list[int] = []
+    for body in reversed(bodies):
         adr, num = int(model.body_jntadr[body]), int(model.body_jntnum[body])
-        path.extend(reversed(range(adr, adr + num)))
-        body = int(model.body_parentid[body])
-    return list(reversed(path))
+        joints.extend(range(adr, adr + num))
+    return joints
 
 
 def check_serial_chain(

@@ -78,22 +78,30 @@ def subtree_bodies(model: mujoco.MjModel, roots: int | Iterable[int]) -> np.ndar
     return np.flatnonzero(subtree_mask(model, roots))
 
 
+def body_path(model: mujoco.MjModel, body: int, ancestor: int) -> list[int] | None:
+    """Bodies from ``body`` up to ``ancestor`` (excluded), or None when it is not an ancestor.
+
+    ``body_path(m, b, b)`` is ``[]``; the world (body 0) is an ancestor of every body.
+    """
+    b, ancestor = int(body), int(ancestor)
+    path: list[int] = []
+    while b != ancestor:
+        if b == 0:
+            return None
+        path.append(b)
+        b = int(model.body_parentid[b])
+    return path
+
+
 def is_descendant(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
     """True when ``body`` is ``ancestor`` or lies below it in the body tree."""
-    b, ancestor = int(body), int(ancestor)
-    while b != ancestor and b != 0:
-        b = int(model.body_parentid[b])
-    return b == ancestor
+    return body_path(model, body, ancestor) is not None
 
 
 def rigidly_attached(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
     """True when ``body`` lies below ``ancestor`` with no joint on the way (they move as one)."""
-    b, ancestor = int(body), int(ancestor)
-    while b != ancestor:
-        if b == 0 or model.body_jntnum[b] > 0:
-            return False
-        b = int(model.body_parentid[b])
-    return True
+    path = body_path(model, body, ancestor)
+    return path is not None and not any(model.body_jntnum[b] for b in path)
 
 
 def spec_body(spec: mujoco.MjSpec, name: str, *, argument: str = "") -> mujoco.MjsBody:

@@ -7,9 +7,26 @@ import math
 import mujoco
 import numpy as np
 
+from mj_manipulator.core.validation import real_array
+
 _ROTATION_TOL = 1e-6
 _INF = math.inf
 _FLOAT64 = np.dtype(np.float64)
+
+
+def _proper_rotation(
+    a: float, b: float, c: float, d: float, e: float, f: float, g: float, h: float, i: float
+) -> bool:
+    """True when rows (a b c), (d e f) are orthonormal and (g h i) is their cross product."""
+    tol = _ROTATION_TOL
+    return (
+        -tol <= a * a + b * b + c * c - 1.0 <= tol
+        and -tol <= d * d + e * e + f * f - 1.0 <= tol
+        and -tol <= a * d + b * e + c * f <= tol
+        and -tol <= b * f - c * e - g <= tol
+        and -tol <= c * d - a * f - h <= tol
+        and -tol <= a * e - b * d - i <= tol
+    )
 
 
 def validate_pose(pose, name: str = "pose") -> np.ndarray:
@@ -37,17 +54,17 @@ def validate_pose(pose, name: str = "pose") -> np.ndarray:
         raise ValueError(f"{name} contains NaN or inf")
     if last != [0.0, 0.0, 0.0, 1.0]:
         raise ValueError(f"{name} last row must be [0, 0, 0, 1], got {last}")
-    tol = _ROTATION_TOL
-    if not (
-        -tol <= a * a + b * b + c * c - 1.0 <= tol
-        and -tol <= d * d + e * e + f * f - 1.0 <= tol
-        and -tol <= a * d + b * e + c * f <= tol
-        and -tol <= b * f - c * e - g <= tol
-        and -tol <= c * d - a * f - h <= tol
-        and -tol <= a * e - b * d - i <= tol
-    ):
+    if not _proper_rotation(a, b, c, d, e, f, g, h, i):
         raise ValueError(f"{name} rotation block is not a proper rotation matrix")
     return T
+
+
+def validate_rotation(rotation, name: str = "rotation") -> np.ndarray:
+    """Return ``rotation`` as a float 3x3 proper rotation (to 1e-6) or raise naming ``name``."""
+    R = real_array(rotation, name, shape=(3, 3))
+    if not _proper_rotation(*R.ravel().tolist()):
+        raise ValueError(f"{name} must be a proper rotation matrix (orthonormal, det +1)")
+    return R
 
 
 def make_pose(rotation=None, translation=None) -> np.ndarray:

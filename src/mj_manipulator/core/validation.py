@@ -78,6 +78,10 @@ def seed(value: Any, name: str = "seed") -> int | np.random.Generator | None:
     """A seed: None, a non-negative int or a ``numpy.random.Generator``."""
     if value is None or isinstance(value, np.random.Generator):
         return value
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(
+            f"{name} must be None, an int >= 0 or a numpy.random.Generator, got {_kind(value)}"
+        )
     return integer(value, name, minimum=0)
 
 
@@ -137,6 +141,14 @@ def real_array(
 def vector(value: Any, name: str, size: int | None = None) -> np.ndarray:
     """``value`` as a finite 1-D float array (of length ``size`` when given)."""
     return real_array(value, name, shape=(-1 if size is None else size,))
+
+
+def positive_vector(value: Any, name: str, size: int | None = None) -> np.ndarray:
+    """``value`` as a finite 1-D float array of numbers > 0 (of length ``size`` when given)."""
+    arr = vector(value, name, size)
+    if (arr <= 0.0).any():
+        raise ValueError(f"{name} must hold numbers > 0, got {arr.tolist()}")
+    return arr
 
 
 def twist(value: Any, name: str = "twist") -> np.ndarray:

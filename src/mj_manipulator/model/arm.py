@@ -12,6 +12,7 @@ import numpy as np
 from mj_manipulator.core.config import ArmConfig
 from mj_manipulator.core.mujoco_model import add_subtree_gravcomp, name_to_id
 from mj_manipulator.core.transforms import pose_inverse, validate_pose
+from mj_manipulator.core.validation import vector
 from mj_manipulator.planning.arm_planner import plan_for_arm, point_tsrs, retime_for_arm
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -114,8 +115,8 @@ class Arm:
 
     def _resolve_ft_sensors(self) -> tuple[np.ndarray, np.ndarray] | None:
         cfg, model = self.config, self.env.model
-        if cfg.ft_force_sensor is None:
-            return None
+        if cfg.ft_force_sensor is None or cfg.ft_torque_sensor is None:
+            return None  # ArmConfig requires both or neither
         out = []
         for name in (cfg.ft_force_sensor, cfg.ft_torque_sensor):
             sid = name_to_id(model, mujoco.mjtObj.mjOBJ_SENSOR, name, "sensor")
@@ -154,14 +155,7 @@ class Arm:
     # ------------------------------------------------------------------ checks
     def validate_configuration(self, q, name: str = "q") -> np.ndarray:
         """Return ``q`` as a finite float vector of length ``dof`` or raise a ValueError."""
-        if isinstance(q, (str, bytes)) or q is None:
-            raise TypeError(f"{name} must be an array of {self.dof} joint values")
-        arr = np.asarray(q, dtype=float)
-        if arr.shape != (self.dof,):
-            raise ValueError(f"{name} must have shape ({self.dof},), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} contains NaN or inf: {arr}")
-        return arr
+        return vector(q, name, self.dof)
 
     def get_joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) joint position limits; unlimited joints get ±2π."""

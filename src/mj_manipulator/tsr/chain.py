@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from mj_manipulator.core.transforms import pose_inverse
+from mj_manipulator.core.validation import integer, non_negative
 from mj_manipulator.tsr.core import TSR, _as_pose_array, as_generator
 from mj_manipulator.tsr.rpy import closest_rpy_in_box
 
@@ -84,12 +85,11 @@ class TSRChain:
 
     def sample_batch(self, rng: np.random.Generator | int | None, n: int) -> np.ndarray:
         """``n`` end-effector poses, shape (n, 4, 4)."""
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-            raise ValueError(f"n must be a non-negative integer, got {n!r}")
+        n = integer(n, "n", minimum=0)
         rng = as_generator(rng)
-        T = np.broadcast_to(np.eye(4), (int(n), 4, 4)).copy()
+        T = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
         for link in self._links:
-            T = T @ link.sample_batch(rng, int(n))
+            T = T @ link.sample_batch(rng, n)
         return T
 
     # ------------------------------------------------------------------ distance
@@ -127,10 +127,8 @@ class TSRChain:
         The metric is translation of the last link's carried TSR frame plus
         ``rotation_weight`` times the geodesic angle.
         """
-        if not rotation_weight >= 0.0:
-            raise ValueError(f"rotation_weight must be >= 0 (m/rad), got {rotation_weight!r}")
+        w = non_negative(rotation_weight, "rotation_weight (m/rad)")
         T = _as_pose_array(pose_world, "pose_world")
-        w = float(rotation_weight)
         free = self._prefix_free()
 
         def evaluate(u: np.ndarray):
@@ -147,13 +145,13 @@ class TSRChain:
         rng = np.random.default_rng(_SEARCH_SEED)
         starts = [np.full(len(free), 0.5), *rng.random((_N_RANDOM_STARTS, len(free)))]
         scored = sorted(((evaluate(u)[0], i) for i, u in enumerate(starts)))
-        best_value, best_points = np.inf, None
-        for _, i in scored[:_N_REFINED]:
+        best_value, best_points = _compass_search(evaluate, starts[scored[0][1]])
+        for _, i in scored[1:_N_REFINED]:
+            if best_value <= 1e-12:
+                break
             value, points = _compass_search(evaluate, starts[i])
             if value < best_value:
                 best_value, best_points = value, points
-            if best_value <= 1e-12:
-                break
         return best_value, best_points
 
     def contains(self, pose_world, tol: float = 1e-6, rotation_weight: float = 1.0) -> bool:

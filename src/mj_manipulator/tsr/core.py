@@ -33,6 +33,8 @@ from typing import Any
 import numpy as np
 
 from mj_manipulator.core.transforms import pose_inverse, validate_pose
+from mj_manipulator.core.validation import integer, non_negative, real_array
+from mj_manipulator.core.validation import seed as check_seed
 from mj_manipulator.tsr.rpy import closest_rpy_in_box, rpy_to_matrix
 
 __all__ = ["TSR", "as_generator", "validate_bounds"]
@@ -42,22 +44,15 @@ def as_generator(rng: np.random.Generator | int | None) -> np.random.Generator:
     """A numpy Generator from a Generator (returned as is), an integer seed, or None (fresh)."""
     if isinstance(rng, np.random.Generator):
         return rng
-    if rng is None or isinstance(rng, (int, np.integer)):
-        return np.random.default_rng(rng)
-    raise TypeError(f"rng must be a numpy.random.Generator, an int seed or None, got {rng!r}")
+    return np.random.default_rng(check_seed(rng, "rng"))
 
 
 def validate_bounds(Bw, name: str = "Bw") -> np.ndarray:
     """Return ``Bw`` as a float 6x2 array of [lower, upper] rows or raise ValueError."""
-    if isinstance(Bw, (str, bytes)) or Bw is None:
-        raise TypeError(f"{name} must be a 6x2 array, got {type(Bw).__name__}")
-    B = np.array(Bw, dtype=float)
-    if B.shape != (6, 2):
-        raise ValueError(
-            f"{name} must have shape (6, 2) rows [x, y, z, roll, pitch, yaw], got {B.shape}"
-        )
-    if not np.all(np.isfinite(B)):
-        raise ValueError(f"{name} contains NaN or inf")
+    try:
+        B = real_array(Bw, name, shape=(6, 2)).copy()
+    except ValueError as exc:
+        raise ValueError(f"{exc} (rows [x, y, z, roll, pitch, yaw] of [lower, upper])") from None
     bad = np.flatnonzero(B[:, 0] > B[:, 1])
     if bad.size:
         raise ValueError(f"{name} rows {bad.tolist()} have lower bound > upper bound")
@@ -159,11 +154,10 @@ class TSR:
 
     def sample_batch(self, rng: np.random.Generator | int | None, n: int) -> np.ndarray:
         """``n`` end-effector poses, shape (n, 4, 4), displacements uniform in ``Bw``."""
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-            raise ValueError(f"n must be a non-negative integer, got {n!r}")
+        n = integer(n, "n", minimum=0)
         rng = as_generator(rng)
         lo, hi = self._Bw[:, 0], self._Bw[:, 1]
-        return self.poses_at(lo + (hi - lo) * rng.random((int(n), 6)))
+        return self.poses_at(lo + (hi - lo) * rng.random((n, 6)))
 
     # ------------------------------------------------------------------ distance and projection
     def displacement(self, pose_world) -> np.ndarray:
@@ -190,8 +184,7 @@ class TSR:
         (see the module docstring for the metric) and ``bw_point`` the 6-vector in ``Bw`` of the
         closest pose (``pose_at(bw_point)`` is that pose).
         """
-        if not rotation_weight >= 0.0:
-            raise ValueError(f"rotation_weight must be >= 0 (m/rad), got {rotation_weight!r}")
+        rotation_weight = non_negative(rotation_weight, "rotation_weight (m/rad)")
         bw, translation, angle = self.closest_bw(pose_world)
         return translation + rotation_weight * angle, bw
 

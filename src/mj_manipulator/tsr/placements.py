@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mj_manipulator.core.transforms import validate_pose
+from mj_manipulator.core.transforms import skew, validate_pose, validate_rotation
+from mj_manipulator.core.validation import non_negative, number, positive, positive_vector
 from mj_manipulator.tsr.core import TSR
 
 __all__ = [
@@ -50,39 +51,20 @@ class RestingPose:
     name: str = ""
 
     def __post_init__(self) -> None:
-        R = np.array(self.rotation, dtype=float)
-        if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-6):
-            raise ValueError(f"rotation must be a 3x3 rotation matrix, got {R!r}")
+        R = validate_rotation(self.rotation, "rotation").copy()
         R.setflags(write=False)
         object.__setattr__(self, "rotation", R)
         for attr in ("height", "radius"):
-            value = float(getattr(self, attr))
-            if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"{attr} must be a finite number >= 0, got {value}")
-            object.__setattr__(self, attr, value)
-
-
-def _positive_vector(values, name: str, size: int) -> np.ndarray:
-    v = np.asarray(values, dtype=float)
-    if v.shape != (size,) or not np.all(np.isfinite(v)) or np.any(v <= 0):
-        raise ValueError(f"{name} must be {size} positive numbers, got {values!r}")
-    return v
-
-
-def _non_negative(value, name: str) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value < 0.0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value}")
-    return value
+            object.__setattr__(self, attr, non_negative(getattr(self, attr), attr))
 
 
 def _range(value, name: str) -> tuple[float, float]:
     """A number (fixed) or an ordered (low, high) pair of non-negative numbers."""
     if np.ndim(value) == 0:
-        v = _non_negative(value, name)
+        v = non_negative(value, name)
         return v, v
-    lo, hi = (float(x) for x in value)
-    if not (0.0 <= lo <= hi) or not np.isfinite(hi):
+    lo, hi = (non_negative(x, name) for x in value)
+    if lo > hi:
         raise ValueError(f"{name} must be a number >= 0 or a (low, high) pair, got {value!r}")
     return lo, hi
 
@@ -105,13 +87,13 @@ def _rotation_putting_down(axis: int, sign: float) -> np.ndarray:
         # Opposite: half turn about an axis perpendicular to the local axis.
         perp = np.eye(3)[(axis + 1) % 3]
         return 2.0 * np.outer(perp, perp) - np.eye(3)
-    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    K = skew(v)
     return np.eye(3) + K + K @ K / (1.0 + c)
 
 
 def box_resting_poses(half_extents) -> list[RestingPose]:
     """The six face-down resting poses of a box with ``half_extents`` (x, y, z)."""
-    h = _positive_vector(half_extents, "half_extents", 3)
+    h = positive_vector(half_extents, "half_extents", 3)
     poses = []
     for axis in range(3):
         others = [k for k in range(3) if k != axis]
@@ -124,8 +106,8 @@ def box_resting_poses(half_extents) -> list[RestingPose]:
 
 def cylinder_resting_poses(radius: float, height: float) -> list[RestingPose]:
     """Upright and upside-down resting poses of a cylinder (axis along object z)."""
-    r = _positive_vector([radius], "radius", 1)[0]
-    h = _positive_vector([height], "height", 1)[0]
+    r = positive(radius, "radius")
+    h = positive(height, "height")
     return [
         RestingPose(np.eye(3), h / 2, r, "upright"),
         RestingPose(_rotation_putting_down(2, 1.0), h / 2, r, "upside_down"),
@@ -134,7 +116,7 @@ def cylinder_resting_poses(radius: float, height: float) -> list[RestingPose]:
 
 def sphere_resting_poses(radius: float) -> list[RestingPose]:
     """The resting pose of a sphere (orientation kept as given)."""
-    r = _positive_vector([radius], "radius", 1)[0]
+    r = positive(radius, "radius")
     return [RestingPose(np.eye(3), r, r, "sphere")]
 
 
@@ -155,8 +137,8 @@ def stable_placements(
     """
     T_surface = validate_pose(surface_pose, "surface_pose")
     _warn_if_tilted(T_surface, "surface_pose")
-    half = _positive_vector(surface_half_extents, "surface_half_extents", 2)
-    margin = _non_negative(margin, "margin")
+    half = positive_vector(surface_half_extents, "surface_half_extents", 2)
+    margin = non_negative(margin, "margin")
     c_lo, c_hi = _range(clearance, "clearance")
     if isinstance(resting_poses, RestingPose):
         resting_poses = [resting_poses]
@@ -199,13 +181,11 @@ def drop_zone(
     """
     T_container = validate_pose(container_pose, "container_pose")
     _warn_if_tilted(T_container, "container_pose")
-    half = _positive_vector(inner_half_extents, "inner_half_extents", 2)
-    rim = float(rim_height)
-    if not np.isfinite(rim):
-        raise ValueError(f"rim_height must be finite, got {rim_height!r}")
-    radius = _non_negative(object_radius, "object_radius")
-    bottom = _non_negative(object_bottom, "object_bottom")
-    margin = _non_negative(margin, "margin")
+    half = positive_vector(inner_half_extents, "inner_half_extents", 2)
+    rim = number(rim_height, "rim_height")
+    radius = non_negative(object_radius, "object_radius")
+    bottom = non_negative(object_bottom, "object_bottom")
+    margin = non_negative(margin, "margin")
     c_lo, c_hi = _range(clearance, "clearance")
     room = half - radius - margin
     if np.any(room < 0.0):
@@ -213,10 +193,7 @@ def drop_zone(
         return []
     Tw_e = np.eye(4)
     if object_rotation is not None:
-        R = np.asarray(object_rotation, dtype=float)
-        if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-6):
-            raise ValueError("object_rotation must be a 3x3 rotation matrix")
-        Tw_e[:3, :3] = R
+        Tw_e[:3, :3] = validate_rotation(object_rotation, "object_rotation")
     Bw = np.zeros((6, 2))
     Bw[0] = (-room[0], room[0])
     Bw[1] = (-room[1], room[1])

@@ -33,6 +33,7 @@ import logging
 import numpy as np
 
 from mj_manipulator.core import validation as check
+from mj_manipulator.core.transforms import make_pose
 from mj_manipulator.tsr.template import TSRTemplate
 
 __all__ = ["ParallelJawGripper"]
@@ -44,13 +45,6 @@ _FULL_TURN = (-np.pi, np.pi)
 _BW_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
-def _half_extents(half_extents) -> np.ndarray:
-    h = np.asarray(half_extents, dtype=float)
-    if h.shape != (3,) or not np.all(np.isfinite(h)) or np.any(h <= 0):
-        raise ValueError(f"half_extents must be three positive numbers (x, y, z), got {h}")
-    return h
-
-
 def _palm_rotation(approach: np.ndarray, opening: np.ndarray) -> np.ndarray:
     """Rotation whose columns are the palm axes x = y × z, y = opening, z = approach."""
     R = np.empty((3, 3))
@@ -58,15 +52,6 @@ def _palm_rotation(approach: np.ndarray, opening: np.ndarray) -> np.ndarray:
     R[:, 2] = approach
     R[:, 0] = np.cross(opening, approach)
     return R
-
-
-def _pose(R=None, p=None) -> np.ndarray:
-    T = np.eye(4)
-    if R is not None:
-        T[:3, :3] = R
-    if p is not None:
-        T[:3, 3] = p
-    return T
 
 
 def _bounds(**ranges) -> np.ndarray:
@@ -165,7 +150,7 @@ class ParallelJawGripper:
             raise ValueError(
                 f"OPENING_AXIS_IN_MOUNT must be 'x' or 'y', got {self.OPENING_AXIS_IN_MOUNT!r}"
             )
-        return _pose(R, [0.0, 0.0, self.palm_offset_from_mount])
+        return make_pose(R, [0.0, 0.0, self.palm_offset_from_mount])
 
     def pad_positions(self, T_world_palm, aperture: float | None = None) -> np.ndarray:
         """World positions (2, 3) of the two pad inner-face centres (+y pad first) at ``aperture``
@@ -251,7 +236,7 @@ class ParallelJawGripper:
             templates.append(
                 TSRTemplate(
                     np.eye(4),
-                    _pose(R, [d, 0.0, 0.0]),
+                    make_pose(R, [d, 0.0, 0.0]),
                     _bounds(z=(-slide, slide), yaw=_FULL_TURN),
                     name="cylinder_side",
                     info=self._info(depth=d, width=2.0 * radius),
@@ -284,7 +269,7 @@ class ParallelJawGripper:
         return [
             TSRTemplate(
                 np.eye(4),
-                _pose(R),
+                make_pose(R),
                 _bounds(z=z_range, yaw=_FULL_TURN),
                 name="cylinder_top" if from_top else "cylinder_bottom",
                 info=self._info(depth_range=(lo, hi), width=2.0 * radius),
@@ -302,16 +287,16 @@ class ParallelJawGripper:
 
     def grasp_box_top(self, half_extents) -> list[TSRTemplate]:
         """Approach the +z face downwards, fingers across x or across y; slide along the other."""
-        h = _half_extents(half_extents)
+        h = check.positive_vector(half_extents, "half_extents", 3)
         return self._box(h, 2, 0, sides=(1.0,)) + self._box(h, 2, 1, sides=(1.0,))
 
     def grasp_box_bottom(self, half_extents) -> list[TSRTemplate]:
         """Approach the -z face upwards, fingers across x or across y; slide along the other."""
-        h = _half_extents(half_extents)
+        h = check.positive_vector(half_extents, "half_extents", 3)
         return self._box(h, 2, 0, sides=(-1.0,)) + self._box(h, 2, 1, sides=(-1.0,))
 
     def _box(self, half_extents, approach_axis: int, squeeze_axis: int, sides) -> list[TSRTemplate]:
-        h = _half_extents(half_extents)
+        h = check.positive_vector(half_extents, "half_extents", 3)
         names = "xyz"
         if self._too_wide(2.0 * h[squeeze_axis], f"box across {names[squeeze_axis]}"):
             return []
@@ -328,7 +313,7 @@ class ParallelJawGripper:
                 R = _palm_rotation(-side * _AXES[approach_axis], flip * _AXES[squeeze_axis])
                 templates.append(
                     TSRTemplate(
-                        _pose(R),
+                        make_pose(R),
                         np.eye(4),
                         _bounds(x=(-slide, slide), z=(-hi, -lo)),
                         name=f"box_face_{face}_across_{names[squeeze_axis]}",
@@ -364,7 +349,7 @@ class ParallelJawGripper:
         return [
             TSRTemplate(
                 np.eye(4),
-                _pose(R, [-d, 0.0, 0.0]),
+                make_pose(R, [-d, 0.0, 0.0]),
                 _bounds(roll=_FULL_TURN, pitch=(lo_el, hi_el), yaw=_FULL_TURN),
                 name="sphere",
                 info=self._info(depth=d, width=2.0 * radius),

@@ -14,6 +14,7 @@ from mj_manipulator.core.transforms import (
     rotation_about,
     rotation_log,
     validate_pose,
+    validate_rotation,
 )
 
 
@@ -38,6 +39,17 @@ def test_validate_pose_accepts_rigid_and_rejects_others():
         validate_pose(mirror)
     with pytest.raises(TypeError):
         validate_pose("pose")
+
+
+def test_validate_rotation_accepts_proper_rotations_only():
+    R = rotation_about([1.0, 2.0, 3.0], 0.7)
+    np.testing.assert_array_equal(validate_rotation(R.tolist()), R)
+    with pytest.raises(ValueError, match="object_rotation must be a proper rotation"):
+        validate_rotation(np.diag([1.0, 1.0, -1.0]), "object_rotation")  # a mirror
+    with pytest.raises(ValueError, match="rotation must be a proper rotation"):
+        validate_rotation(2.0 * np.eye(3))
+    with pytest.raises(ValueError, match=r"rotation must have shape \(3, 3\)"):
+        validate_rotation(np.eye(4))
 
 
 def test_inverse_and_quaternion_round_trips():

@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 from mj_manipulator.core.transforms import make_pose, pose_error, rotation_about
-from mj_manipulator.world.environment import PARK_DEPTH, Environment, EnvironmentState
+from mj_manipulator.world.environment import (
+    HOME_KEYFRAME,
+    PARK_DEPTH,
+    Environment,
+    EnvironmentState,
+)
 from mj_manipulator.world.objects import add_object_to_spec, get_object_type
 
 TOTE_POSE = make_pose(translation=[0.6, 0.0, 0.0])
@@ -87,7 +92,7 @@ class TestConstruction:
             Environment.from_spec(floor_spec(), objects={"mug": 1})
         with pytest.raises(ValueError, match=r"objects\['can'\] must be >= 0"):
             Environment.from_spec(floor_spec(), objects={"can": -1})
-        with pytest.raises(TypeError, match="int count"):
+        with pytest.raises(TypeError, match=r"objects\['can'\] must be an integer"):
             Environment.from_spec(floor_spec(), objects={"can": True})
         with pytest.raises(TypeError, match="objects must map"):
             Environment.from_spec(floor_spec(), objects=["can"])
@@ -427,8 +432,10 @@ class TestStepping:
         assert env.data.time == pytest.approx(3 * dt)
         env.step(0)
         assert env.data.time == pytest.approx(3 * dt)
-        for bad in (-1, 1.5, True):
-            with pytest.raises(ValueError, match="n must be"):
+        with pytest.raises(ValueError, match="n must be >= 0"):
+            env.step(-1)
+        for bad in (1.5, True):
+            with pytest.raises(TypeError, match="n must be an integer"):
                 env.step(bad)
 
     def test_forward_updates_kinematics(self, env):
@@ -467,3 +474,70 @@ def test_objects_on_a_menagerie_franka_scene(panda_dir):
     fork = env.fork()
     fork.hide(can)
     assert env.is_active(can)
+
+
+class TestHomeKeyframe:
+    """An Environment starts at (and resets to) the model's ``home`` keyframe, else qpos0."""
+
+    @staticmethod
+    def home_of(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+        key = model.key(HOME_KEYFRAME)
+        return key.qpos.copy(), key.ctrl.copy()
+
+    def test_menagerie_panda_starts_at_home(self, panda_dir):
+        env = Environment(panda_dir / "scene.xml")
+        qpos, ctrl = self.home_of(env.model)
+        np.testing.assert_array_equal(env.data.qpos, qpos)
+        np.testing.assert_array_equal(env.data.ctrl, ctrl)
+        assert not np.array_equal(env.data.qpos, env.model.qpos0)
+        # mj_forward ran: the hand sits where the home configuration puts it
+        scratch = mujoco.MjData(env.model)
+        scratch.qpos[:] = qpos
+        mujoco.mj_kinematics(env.model, scratch)
+        np.testing.assert_allclose(env.data.body("hand").xpos, scratch.body("hand").xpos)
+
+    def test_every_constructor_starts_at_home(self, panda_dir):
+        spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
+        by_spec = Environment(spec)
+        qpos, _ = self.home_of(by_spec.model)
+        for env in (Environment.from_model(by_spec.model), Environment(by_spec.model)):
+            np.testing.assert_array_equal(env.data.qpos, qpos)
+        pooled = Environment.from_spec(spec, objects={"can": 2})
+        arm = slice(0, qpos.size)
+        np.testing.assert_array_equal(pooled.data.qpos[arm], qpos)
+        assert pooled.active_objects() == []
+        assert pooled.get_object_pose("can_0")[2, 3] == PARK_DEPTH
+
+    def test_reset_and_fork_return_to_home(self, panda_dir):
+        env = Environment.from_spec(
+            mujoco.MjSpec.from_file(str(panda_dir / "scene.xml")), objects={"can": 1}
+        )
+        home = env.data.qpos.copy()
+        env.activate("can", standing_at(0.5, 0.0, 0.3))
+        env.data.qpos[:7] = 0.1
+        env.step(5)
+        fork = env.fork()
+        state = env.snapshot()
+        env.reset()
+        np.testing.assert_array_equal(env.data.qpos, home)
+        assert env.active_objects() == [] and env.data.time == 0.0
+        env.restore(state)  # snapshots still bring back what they captured
+        np.testing.assert_array_equal(env.data.qpos, state.qpos)
+        np.testing.assert_array_equal(fork.data.qpos, state.qpos)  # forks copy the live state
+        fork.reset()
+        np.testing.assert_array_equal(fork.data.qpos, home)
+
+    def test_model_without_home_starts_at_qpos0(self):
+        spec = floor_spec()
+        spec.compiler.degree = False
+        link = spec.worldbody.add_body(name="link", pos=[0, 0, 1])
+        link.add_joint(name="hinge", type=mujoco.mjtJoint.mjJNT_HINGE, ref=0.3)
+        link.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.05, 0, 0])
+        spec.add_key(name="elsewhere", qpos=[1.0])  # only "home" is special
+        env = Environment(spec)
+        assert env.model.nkey == 1
+        np.testing.assert_array_equal(env.data.qpos, env.model.qpos0)
+        assert env.data.qpos[0] == pytest.approx(0.3)
+        env.data.qpos[0] = 2.0
+        env.reset()
+        np.testing.assert_array_equal(env.data.qpos, env.model.qpos0)

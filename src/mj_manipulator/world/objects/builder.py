@@ -27,7 +27,7 @@ _GEOM_TYPES = {
 }
 
 
-def default_mount(object_type: ObjectType) -> str:
+def default_mount(object_type: ObjectType) -> Mount:
     """Graspable objects get a free joint; fixtures and containers are mocap bodies."""
     return "free" if object_type.is_graspable else "mocap"
 
@@ -96,7 +96,7 @@ def add_object_to_spec(
     T = np.eye(4) if pose is None else validate_pose(pose, "pose")
     pos, quat = pose_to_pos_quat(T)
 
-    body = spec.worldbody.add_body(name=instance_name, pos=pos, quat=quat)
+    body = spec.worldbody.add_body(name=instance_name, pos=pos.tolist(), quat=quat.tolist())
     body.mocap = mount == "mocap"
     if mount == "free":
         body.add_freejoint(name=f"{instance_name}/free")
@@ -127,6 +127,8 @@ def _add_container_geoms(body, object_type: ObjectType, instance_name: str) -> N
         )
         _style_geom(geom, object_type, object_type.mass * volume / total_volume)
     opening = object_type.opening
+    if opening is None:  # pragma: no cover - container_parts refused non-containers
+        raise ValueError(f"object_type {object_type.name!r} is not a container")
     body.add_site(
         name=f"{instance_name}/opening",
         pos=list(opening.center),

@@ -12,6 +12,8 @@ from typing import Literal
 
 import numpy as np
 
+from mj_manipulator.core.validation import positive
+
 Category = Literal["graspable", "fixture", "container"]
 Shape = Literal["cylinder", "box", "sphere"]
 
@@ -101,8 +103,7 @@ class ObjectType:
         if len(size) != count or not all(math.isfinite(s) and s > 0 for s in size):
             raise ValueError(f"size of a {self.shape} must be {count} positive values {meaning}")
         object.__setattr__(self, "size", size)
-        if not (math.isfinite(self.mass) and self.mass > 0):
-            raise ValueError(f"mass must be positive, got {self.mass}")
+        object.__setattr__(self, "mass", positive(self.mass, "mass"))
         if len(self.friction) != 3 or min(self.friction) < 0:
             raise ValueError(f"friction must be 3 non-negative values, got {self.friction}")
         if len(self.rgba) != 4:
@@ -121,10 +122,11 @@ class ObjectType:
             return
         if self.shape != "box":
             raise ValueError(f"a container must have shape 'box', got {self.shape!r}")
-        if any(w is None or w <= 0 for w in walls):
+        wall, floor = walls
+        if wall is None or floor is None or wall <= 0 or floor <= 0:
             raise ValueError("a container needs positive wall_thickness and floor_thickness")
         length, width, height = self.size
-        if 2 * self.wall_thickness >= min(length, width) or self.floor_thickness >= height:
+        if 2 * wall >= min(length, width) or floor >= height:
             raise ValueError("container walls/floor leave no inner cavity")
 
     @property
@@ -172,10 +174,10 @@ class ObjectType:
     @property
     def opening(self) -> ContainerOpening | None:
         """The container's inner cavity in its own frame, or None for non-containers."""
-        if not self.is_container:
-            return None
-        length, width, height = self.size
         wall, floor = self.wall_thickness, self.floor_thickness
+        if not self.is_container or wall is None or floor is None:
+            return None  # containers always have both (checked at construction)
+        length, width, height = self.size
         inner_half = ((length - 2 * wall) / 2, (width - 2 * wall) / 2, (height - floor) / 2)
         return ContainerOpening(
             center=(0.0, 0.0, floor + inner_half[2]),

@@ -20,8 +20,8 @@ def test_kinematic_limits_are_float_vectors():
     ("velocity", "acceleration", "match"),
     [
         ([1, 2], [1, 2, 3], r"acceleration must have shape \(2,\)"),
-        ([1, 0], [1, 1], "velocity limits must be > 0"),
-        ([1, 1], [1, -1], "acceleration limits must be > 0"),
+        ([1, 0], [1, 1], "velocity must hold numbers > 0"),
+        ([1, 1], [1, -1], "acceleration must hold numbers > 0"),
         ([1, np.nan], [1, 1], "velocity contains NaN or inf"),
         ([[1, 1]], [1, 1], r"velocity must have shape \(N,\)"),
     ],

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mj_manipulator.core.transforms import skew
+from mj_manipulator.core.transforms import make_pose, pose_inverse, skew
+from mj_manipulator.core.validation import real_array, vector
 
 _C1 = np.array([1, 2, 0])
 _C2 = np.array([2, 0, 1])
@@ -26,19 +27,15 @@ class PoEChain:
     """Revolute serial chain in product-of-exponentials form with fast batched FK."""
 
     def __init__(self, H, P, R_tip=None) -> None:
-        H = np.asarray(H, dtype=float)
-        P = np.asarray(P, dtype=float)
-        if H.ndim != 2 or H.shape[1] != 3 or H.shape[0] < 1:
-            raise ValueError(f"H must have shape (N, 3), got {H.shape}")
+        H = real_array(H, "H", shape=(-1, 3))
         n = H.shape[0]
-        if P.shape != (n + 1, 3):
-            raise ValueError(f"P must have shape ({n + 1}, 3), got {P.shape}")
+        if n < 1:
+            raise ValueError("H must hold at least one joint axis")
+        P = real_array(P, "P", shape=(n + 1, 3))
         norms = np.linalg.norm(H, axis=1)
         if np.any(np.abs(norms - 1.0) > 1e-6):
             raise ValueError(f"H rows must be unit vectors, got norms {norms}")
-        R_tip = np.eye(3) if R_tip is None else np.asarray(R_tip, dtype=float)
-        if R_tip.shape != (3, 3):
-            raise ValueError(f"R_tip must have shape (3, 3), got {R_tip.shape}")
+        R_tip = np.eye(3) if R_tip is None else real_array(R_tip, "R_tip", shape=(3, 3))
         self.H = H.copy()
         self.P = P.copy()
         self.R_tip = R_tip.copy()
@@ -59,14 +56,10 @@ class PoEChain:
             mcs[i, 1, :3, 3] = K @ P[i + 1]
         self._m0 = m0.reshape(n, 16)
         self._mcs = mcs.reshape(n, 2, 16)
-        self._head = np.eye(4)
-        self._head[:3, 3] = P[0]
-        self._tail = np.eye(4)
-        self._tail[:3, :3] = R_tip
-        self._head_inv = np.eye(4)
-        self._head_inv[:3, 3] = -P[0]
-        self._tail_inv = np.eye(4)
-        self._tail_inv[:3, :3] = R_tip.T
+        self._head = make_pose(translation=P[0])
+        self._tail = make_pose(R_tip)
+        self._head_inv = pose_inverse(self._head)
+        self._tail_inv = pose_inverse(self._tail)
 
     # ------------------------------------------------------------------ factors
     def factors(self, Q: np.ndarray) -> np.ndarray:
@@ -101,18 +94,13 @@ class PoEChain:
     # ------------------------------------------------------------------ FK
     def fk_batch(self, Q) -> np.ndarray:
         """Tool poses in the base frame for a (K, N) batch of configurations, shape (K, 4, 4)."""
-        Q = np.asarray(Q, dtype=float)
-        if Q.ndim != 2 or Q.shape[1] != self.dof:
-            raise ValueError(f"Q must have shape (K, {self.dof}), got {Q.shape}")
+        Q = real_array(Q, "Q", shape=(-1, self.dof))
         T = self.inner_product_batch(Q)
         return self._head @ T @ self._tail
 
     def fk(self, q) -> np.ndarray:
         """Tool pose (4x4) in the base frame at one configuration."""
-        q = np.asarray(q, dtype=float)
-        if q.shape != (self.dof,):
-            raise ValueError(f"q must have shape ({self.dof},), got {q.shape}")
-        return self.fk_batch(q[None])[0]
+        return self.fk_batch(vector(q, "q", self.dof)[None])[0]
 
     def inner_target(self, T_base_tool: np.ndarray) -> np.ndarray:
         """The pose the inner product must equal for the chain to reach ``T_base_tool``."""

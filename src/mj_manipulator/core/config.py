@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mj_manipulator.core.validation import vector
+from mj_manipulator.core.transforms import validate_pose
+from mj_manipulator.core.validation import positive_vector, vector
 
 
 @dataclass
@@ -17,12 +18,10 @@ class KinematicLimits:
     acceleration: np.ndarray
 
     def __post_init__(self) -> None:
-        self.velocity = vector(self.velocity, "velocity")
-        self.acceleration = vector(self.acceleration, "acceleration", self.velocity.shape[0])
-        if np.any(self.velocity <= 0):
-            raise ValueError(f"velocity limits must be > 0, got {self.velocity}")
-        if np.any(self.acceleration <= 0):
-            raise ValueError(f"acceleration limits must be > 0, got {self.acceleration}")
+        self.velocity = positive_vector(self.velocity, "velocity")
+        self.acceleration = positive_vector(
+            self.acceleration, "acceleration", self.velocity.shape[0]
+        )
 
     @property
     def dof(self) -> int:
@@ -134,10 +133,7 @@ class ArmConfig:
                 f"got {len(self.actuator_names)}"
             )
         if self.tcp_offset is not None:
-            T = np.asarray(self.tcp_offset, dtype=float)
-            if T.shape != (4, 4):
-                raise ValueError(f"tcp_offset must be a 4x4 transform, got shape {T.shape}")
-            self.tcp_offset = T
+            self.tcp_offset = validate_pose(self.tcp_offset, "tcp_offset")
         if self.home is not None:
             self.home = vector(self.home, "home", len(self.joint_names))
         if (self.ft_force_sensor is None) != (self.ft_torque_sensor is None):

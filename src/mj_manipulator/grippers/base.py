@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.core.free_joints import free_joint_of
-from mj_manipulator.core.mujoco_model import name_to_id, spec_body, subtree_bodies
+from mj_manipulator.core.mujoco_model import name_to_id, spec_body, subtree_mask
 from mj_manipulator.core.validation import in_range
 
 logger = logging.getLogger(__name__)
@@ -91,16 +91,12 @@ class ParallelGripper:
         self.kinematic_table = table
         pj = position_joint or mechanism_joints[0]
         self._position_col = list(mechanism_joints).index(pj)
-        self.left_bodies = subtree_bodies(
-            model, _body_ids(model, left_finger_bodies, "left_finger")
-        )
-        self.right_bodies = subtree_bodies(
+        self._left_mask = subtree_mask(model, _body_ids(model, left_finger_bodies, "left_finger"))
+        self._right_mask = subtree_mask(
             model, _body_ids(model, right_finger_bodies, "right_finger")
         )
-        self._left_mask = np.zeros(model.nbody, dtype=bool)
-        self._left_mask[self.left_bodies] = True
-        self._right_mask = np.zeros(model.nbody, dtype=bool)
-        self._right_mask[self.right_bodies] = True
+        self.left_bodies = np.flatnonzero(self._left_mask)
+        self.right_bodies = np.flatnonzero(self._right_mask)
         self.attach_body_id = int(_body_ids(model, [attach_body], "attach_body")[0])
         self.attach_body = attach_body
         self._kinematic_fraction = self.get_position()

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mj_manipulator.core.transforms import skew, validate_pose, validate_rotation
+from mj_manipulator.core.transforms import make_pose, skew, validate_pose, validate_rotation
 from mj_manipulator.core.validation import non_negative, number, positive, positive_vector
 from mj_manipulator.tsr.core import TSR
 
@@ -150,8 +150,7 @@ def stable_placements(
         if np.any(room < 0.0):
             logger.info("resting pose %r (radius %.4f) does not fit", rest.name, rest.radius)
             continue
-        Tw_e = np.eye(4)
-        Tw_e[:3, :3] = rest.rotation
+        Tw_e = make_pose(rest.rotation)
         Bw = np.zeros((6, 2))
         Bw[0] = (-room[0], room[0])
         Bw[1] = (-room[1], room[1])

@@ -14,11 +14,20 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 #: A block whose first line is ``# name.py`` is a file the reader saves, not code to run.
 _FILE_BLOCK = re.compile(r"# ([\w.-]+\.py)\n")
-DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+MARKDOWN = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
 
 def _blocks(path: Path, lang: str) -> list[str]:
     return re.findall(rf"^```{lang}\n(.*?)^```", path.read_text(), flags=re.S | re.M)
+
+
+#: The documents that hold Python examples (the others are prose and tables only).
+DOCUMENTS = [path for path in MARKDOWN if _blocks(path, "python")]
+
+
+def test_readme_and_the_guides_have_examples():
+    names = {path.name for path in DOCUMENTS}
+    assert {"README.md", "scenarios.md", "execution.md", "teleop.md"} <= names
 
 
 def test_first_block_holds_the_two_fresh_machine_commands():
@@ -33,8 +42,6 @@ def test_first_block_holds_the_two_fresh_machine_commands():
 @pytest.mark.parametrize("document", DOCUMENTS, ids=lambda p: p.name)
 def test_python_blocks_run_in_order(document: Path, tmp_path, monkeypatch):
     blocks = _blocks(document, "python")
-    if not blocks:
-        pytest.skip(f"{document.name} has no Python blocks")
     pytest.importorskip("py_trees")  # the behaviour-tree examples need the bt extra
     monkeypatch.chdir(tmp_path)
     namespace: dict = {"__name__": f"doc_{document.stem}"}

@@ -28,6 +28,8 @@ _CAPSULE = int(mujoco.mjtGeom.mjGEOM_CAPSULE)
 _CYLINDER = int(mujoco.mjtGeom.mjGEOM_CYLINDER)
 _BOX = int(mujoco.mjtGeom.mjGEOM_BOX)
 _MESH = int(mujoco.mjtGeom.mjGEOM_MESH)
+#: A vertex this close outside a primitive (m) counts as inside it (float32 mesh vertices).
+_ON_SURFACE = 1e-6
 #: Primitive geom types whose signed distance :func:`primitive_distance` knows.
 PRIMITIVE_TYPES = (_SPHERE, _CAPSULE, _CYLINDER, _BOX)
 
@@ -213,7 +215,7 @@ def compare_body(
         body=body,
         vertices=int(verts.shape[0]),
         coverage=float(np.mean(dist <= tol)),
-        inside=float(np.mean(dist <= 0.0)),
+        inside=float(np.mean(dist <= _ON_SURFACE)),
         tolerance=tol,
         reference_volume=cell * int(in_ref.sum()),
         primitive_volume=cell * int(in_prims.sum()),

@@ -18,6 +18,8 @@ The model has no grasp site, like the Menagerie one, so the setups that call
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import mujoco
 
 from mj_manipulator.world.models.parts import (
@@ -28,6 +30,8 @@ from mj_manipulator.world.models.parts import (
     Servo,
     Shape,
     add_chain,
+    add_fixed_tendon,
+    add_joint_coupling,
     add_key,
     add_servos,
     box,
@@ -93,11 +97,12 @@ _LINK5 = (
     cylinder((0.0, 0.0, -0.2595), (0.0, 0.0, -0.2), 0.0555),
     capsule((0.009, 0.0645, -0.163), (-0.001, -0.002, -0.192), 0.0475),
     capsule((0.0, 0.098, -0.082), (0.0, 0.0575, -0.172), 0.04),
-    cylinder((0.0, 0.0155, -0.0085), (0.0, 0.126, -0.0085), 0.0605),
+    capsule((0.0, 0.095, -0.03), (0.0, 0.095, -0.06), 0.035),
+    cylinder((0.0, 0.0155, 0.0), (0.0, 0.1265, 0.0), 0.0525),
 )
 _LINK6 = (
-    cylinder((0.0787, -0.0515, 0.0112), (0.0787, 0.082, 0.0112), 0.059),
-    cylinder((0.0211, 0.0162, -0.0311), (0.0211, 0.0162, 0.0565), 0.075),
+    cylinder((0.0, 0.0, -0.0155), (0.0, 0.0, 0.0565), 0.05),
+    cylinder((0.0867, -0.052, 0.0), (0.0867, 0.082, 0.0), 0.0455),
 )
 _LINK7 = (
     cylinder((-0.004, -0.003, 0.052), (-0.004, -0.003, 0.107), 0.049),
@@ -112,13 +117,18 @@ _FINGER = (
     box((0.0, 0.0118, 0.0447), (0.0091, 0.0038, 0.0091), DARK),
 )
 #: The Menagerie fingertip pads (one large box and four small ones per finger).
-_PADS = (
+_PAD_BOXES = (
     box((0.0, 0.0055, 0.0445), (0.0085, 0.004, 0.0085), DARK),
     box((0.0055, 0.002, 0.05), (0.003, 0.002, 0.003), DARK),
     box((-0.0055, 0.002, 0.05), (0.003, 0.002, 0.003), DARK),
     box((0.0055, 0.002, 0.0395), (0.003, 0.002, 0.0035), DARK),
     box((-0.0055, 0.002, 0.0395), (0.003, 0.002, 0.0035), DARK),
 )
+
+
+def _pads(finger: str) -> tuple[Shape, ...]:
+    """The pad boxes of one finger, named ``<finger>_pad1`` (the large one) .. ``_pad5``."""
+    return tuple(replace(s, name=f"{finger}_pad{k}") for k, s in enumerate(_PAD_BOXES, start=1))
 
 
 def _band(a: tuple[float, float, float], b: tuple[float, float, float], r: float) -> Shape:
@@ -165,14 +175,14 @@ LINKS = (
         Inertia(1.225946, (-0.011953, 0.041065, -0.038437),
                 (0.035549, 0.029474, 0.008627, -0.002117, -0.004037, 0.000229)),
         _joint("joint5"), _LINK5,
-        _with_bands(_LINK5, (_band((0, 0.1, -0.0085), (0, 0.12, -0.0085), 0.0615),)),
+        _with_bands(_LINK5, (_band((0, 0.1, 0), (0, 0.12, 0), 0.0535),)),
     ),
     Link(
         "link6", (0.0, 0.0, 0.0), _PLUS_X,
         Inertia(1.666555, (0.060149, -0.014117, -0.010517),
                 (0.001964, 0.004354, 0.005433, 0.000109, -0.001158, 0.000341)),
         _joint("joint6", -0.0175, 3.7525), _LINK6,
-        _with_bands(_LINK6, (_band((0.0787, -0.05, 0.0112), (0.0787, -0.04, 0.0112), 0.06),)),
+        _with_bands(_LINK6, (_band((0.0867, -0.05, 0), (0.0867, -0.04, 0), 0.0465),)),
     ),
     Link(
         "link7", (0.088, 0.0, 0.0), _PLUS_X,
@@ -192,64 +202,38 @@ LINKS = (
         Inertia(0.015, (0.0, 0.0, 0.0), (2.375e-6, 2.375e-6, 7.5e-7)),
         Joint("finger_joint1", 0.0, PANDA_FINGER_TRAVEL, (0.0, 1.0, 0.0), _ARMATURE, _DAMPING,
               slide=True),
-        _FINGER + _PADS, _FINGER, parent="hand",
+        _FINGER + _pads("left_finger"), _FINGER, parent="hand",
     ),
     Link(
         "right_finger", (0.0, 0.0, 0.0584), quat_about("z", 180),
         Inertia(0.015, (0.0, 0.0, 0.0), (2.375e-6, 2.375e-6, 7.5e-7)),
         Joint("finger_joint2", 0.0, PANDA_FINGER_TRAVEL, (0.0, 1.0, 0.0), _ARMATURE, _DAMPING,
               slide=True),
-        _FINGER + _PADS, _FINGER, parent="hand",
+        _FINGER + _pads("right_finger"), _FINGER, parent="hand",
     ),
 )  # fmt: skip
 
 _KP = (4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 2000.0)
 _FORCE = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
-SERVOS = tuple(
-    Servo(
-        f"actuator{i + 1}",
-        link.joint.name,
-        _KP[i],
-        _KP[i] / 10.0,
-        link.joint.lower,
-        link.joint.upper,
-        _FORCE[i],
-    )
-    for i, link in enumerate(LINKS[1:8])
-    if link.joint is not None
-)
-
-
-def _add_hand_drive(spec: mujoco.MjSpec) -> None:
-    """Tendon ``split`` (mean finger opening), the finger coupling and ``actuator8``."""
-    tendon = spec.add_tendon()
-    tendon.name = "split"
-    tendon.wrap_joint("finger_joint1", 0.5)
-    tendon.wrap_joint("finger_joint2", 0.5)
-    equality = spec.add_equality()
-    equality.type = mujoco.mjtEq.mjEQ_JOINT
-    equality.name1, equality.name2 = "finger_joint1", "finger_joint2"
-    equality.solref = [0.005, 1.0]
-    equality.solimp = [0.95, 0.99, 0.001, 0.5, 2.0]
-    act = spec.add_actuator()
-    act.name = "actuator8"
-    act.trntype = mujoco.mjtTrn.mjTRN_TENDON
-    act.target = "split"
-    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-    act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-    act.gainprm = [PANDA_FINGER_TRAVEL * PANDA_GRIPPER_KP / 255.0] + [0.0] * 9
-    act.biasprm = [0.0, -PANDA_GRIPPER_KP, -PANDA_GRIPPER_KD] + [0.0] * 7
-    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    act.ctrlrange = [0.0, 255.0]
-    act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    act.forcerange = [-PANDA_GRIPPER_FORCE, PANDA_GRIPPER_FORCE]
+#: ``actuator1`` .. ``actuator7`` (kd = kp / 10), then the hand servo ``actuator8``.
+SERVOS = (
+    *(
+        Servo(f"actuator{i + 1}", j.name, _KP[i], _KP[i] / 10.0, j.lower, j.upper, _FORCE[i])
+        for i, j in enumerate(link.joint for link in LINKS[1:8] if link.joint is not None)
+    ),
+    Servo("actuator8", "split", PANDA_GRIPPER_KP, PANDA_GRIPPER_KD, 0.0, 255.0,
+          PANDA_GRIPPER_FORCE, tendon=True,
+          gain=PANDA_FINGER_TRAVEL * PANDA_GRIPPER_KP / 255.0),
+)  # fmt: skip
 
 
 def panda_spec() -> mujoco.MjSpec:
     """The Panda with its hand: bodies ``link0`` .. ``link7``, ``hand``, the two fingers."""
     spec = new_robot_spec(PANDA_MODEL_NAME)
     add_chain(spec, spec.worldbody, LINKS, PANDA_PALETTE)
+    # tendon ``split`` is the mean finger opening; the fingers move together
+    add_fixed_tendon(spec, "split", [("finger_joint1", 0.5), ("finger_joint2", 0.5)])
+    add_joint_coupling(spec, "finger_joint1", "finger_joint2", 1.0)
     add_servos(spec, SERVOS)
-    _add_hand_drive(spec)
     add_key(spec, "home", PANDA_HOME, (*PANDA_HOME[:7], PANDA_HOME_GRIPPER_CTRL))
     return spec

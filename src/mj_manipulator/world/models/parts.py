@@ -34,6 +34,11 @@ Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 
+def _f64(*values: float) -> np.ndarray:
+    """The values as a float64 array (what the MjSpec vector attributes take)."""
+    return np.array(values, dtype=float)
+
+
 def _snap(value: float) -> float:
     """``value`` with rounding noise removed around 0, ±1 and ±sqrt(0.5)."""
     for target in (0.0, 1.0, -1.0, math.sqrt(0.5), -math.sqrt(0.5)):
@@ -126,6 +131,8 @@ class Joint:
     damping: float = 0.0
     slide: bool = False
     pos: Vec3 = (0.0, 0.0, 0.0)
+    #: Passive spring towards q = 0 (N m/rad or N/m).
+    stiffness: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -146,15 +153,21 @@ class Link:
 
 @dataclass(frozen=True)
 class Servo:
-    """A position servo ``force = kp (ctrl - q) - kd qdot``, as the Menagerie arms use."""
+    """A position servo ``force = gain ctrl - kp q - kd qdot`` on a joint or a tendon.
+
+    ``gain`` defaults to ``kp`` (ctrl is the target position); the hand servos use
+    ``gain = kp * travel / 255`` so that ctrl 0..255 spans the travel, as the Menagerie does.
+    """
 
     name: str
-    joint: str
+    target: str
     kp: float
     kd: float
     ctrl_lower: float
     ctrl_upper: float
     force_limit: float | None = None
+    tendon: bool = False
+    gain: float | None = None
 
 
 @dataclass
@@ -181,18 +194,18 @@ def add_shape(
     if shape.kind in ("capsule", "cylinder"):
         if shape.b is None:
             raise ValueError(f"{shape.kind} needs both end points")
-        geom.fromto = [*shape.a, *shape.b]
-        geom.size = [shape.radius, 0.0, 0.0]
+        geom.fromto = _f64(*shape.a, *shape.b)
+        geom.size = _f64(shape.radius, 0.0, 0.0)
     elif shape.kind == "sphere":
-        geom.pos = list(shape.a)
-        geom.size = [shape.radius, 0.0, 0.0]
+        geom.pos = _f64(*shape.a)
+        geom.size = _f64(shape.radius, 0.0, 0.0)
     else:
         if shape.half is None:
             raise ValueError("box needs half sizes")
-        geom.pos = list(shape.a)
-        geom.quat = list(shape.quat)
-        geom.size = list(shape.half)
-    geom.rgba = list(rgba)
+        geom.pos = _f64(*shape.a)
+        geom.quat = _f64(*shape.quat)
+        geom.size = _f64(*shape.half)
+    geom.rgba = np.asarray(rgba, dtype=np.float32)
     if visual:
         geom.contype = 0
         geom.conaffinity = 0
@@ -210,11 +223,16 @@ def add_chain(
     links: Iterable[Link],
     palette: Palette,
 ) -> dict[str, mujoco.MjsBody]:
-    """Add ``links`` below ``parent`` (each below the previous one unless it names a parent)."""
+    """Add ``links`` below ``parent``, each below the previous one unless it names a parent.
+
+    A named parent is looked up among the links added so far, then in ``spec``.
+    """
     bodies: dict[str, mujoco.MjsBody] = {}
     previous = parent
     for link in links:
-        mount = bodies[link.parent] if link.parent is not None else previous
+        mount = previous if link.parent is None else bodies.get(link.parent, spec.body(link.parent))
+        if mount is None:
+            raise ValueError(f"link {link.name!r}: no parent body named {link.parent!r}")
         body = mount.add_body(name=link.name, pos=list(link.pos), quat=list(link.quat))
         _set_inertia(body, link.inertia)
         if link.joint is not None:
@@ -225,7 +243,7 @@ def add_chain(
             add_shape(body, shape, visual=True, rgba=palette.colours[shape.colour])
         for site_name, pos, quat in link.sites:
             site = body.add_site(name=site_name, pos=list(pos), quat=list(quat))
-            site.size = [0.001, 0.001, 0.001]
+            site.size = _f64(0.001, 0.001, 0.001)
             site.group = 4
         bodies[link.name] = body
         previous = body
@@ -235,12 +253,12 @@ def add_chain(
 def _set_inertia(body: mujoco.MjsBody, inertia: Inertia) -> None:
     body.explicitinertial = True
     body.mass = inertia.mass
-    body.ipos = list(inertia.com)
+    body.ipos = _f64(*inertia.com)
     if len(inertia.moments) == 6:
-        body.fullinertia = list(inertia.moments)
+        body.fullinertia = _f64(*inertia.moments)
     elif len(inertia.moments) == 3:
-        body.inertia = list(inertia.moments)
-        body.iquat = list(inertia.quat)
+        body.inertia = _f64(*inertia.moments)
+        body.iquat = _f64(*inertia.quat)
     else:
         raise ValueError(f"moments must have 3 or 6 entries, got {len(inertia.moments)}")
 
@@ -249,12 +267,14 @@ def _add_joint(body: mujoco.MjsBody, joint: Joint) -> mujoco.MjsJoint:
     jnt = body.add_joint()
     jnt.name = joint.name
     jnt.type = mujoco.mjtJoint.mjJNT_SLIDE if joint.slide else mujoco.mjtJoint.mjJNT_HINGE
-    jnt.axis = list(joint.axis)
-    jnt.pos = list(joint.pos)
-    jnt.range = [joint.lower, joint.upper]
+    jnt.axis = _f64(*joint.axis)
+    jnt.pos = _f64(*joint.pos)
+    jnt.range = _f64(joint.lower, joint.upper)
     jnt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
     jnt.armature = joint.armature
-    jnt.damping = [joint.damping, 0.0, 0.0]
+    jnt.damping = _f64(joint.damping, 0.0, 0.0)
+    if joint.stiffness:
+        jnt.stiffness = _f64(joint.stiffness, 0.0, 0.0)
     return jnt
 
 
@@ -263,17 +283,46 @@ def add_servos(spec: mujoco.MjSpec, servos: Iterable[Servo]) -> None:
     for servo in servos:
         act = spec.add_actuator()
         act.name = servo.name
-        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        act.target = servo.joint
+        act.trntype = mujoco.mjtTrn.mjTRN_TENDON if servo.tendon else mujoco.mjtTrn.mjTRN_JOINT
+        act.target = servo.target
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        act.gainprm = [servo.kp] + [0.0] * 9
-        act.biasprm = [0.0, -servo.kp, -servo.kd] + [0.0] * 7
+        gain = servo.kp if servo.gain is None else servo.gain
+        act.gainprm = _f64(gain, *[0.0] * 9)
+        act.biasprm = _f64(0.0, -servo.kp, -servo.kd, *[0.0] * 7)
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.ctrlrange = [servo.ctrl_lower, servo.ctrl_upper]
+        act.ctrlrange = _f64(servo.ctrl_lower, servo.ctrl_upper)
         if servo.force_limit is not None:
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.forcerange = [-servo.force_limit, servo.force_limit]
+            act.forcerange = _f64(-servo.force_limit, servo.force_limit)
+
+
+def add_fixed_tendon(spec: mujoco.MjSpec, name: str, joints: Iterable[tuple[str, float]]) -> None:
+    """A fixed tendon: the weighted sum of joint positions (``(joint, coefficient)`` pairs)."""
+    tendon = spec.add_tendon()
+    tendon.name = name
+    for joint, coef in joints:
+        tendon.wrap_joint(joint, coef)
+
+
+def add_joint_coupling(
+    spec: mujoco.MjSpec,
+    follower: str,
+    leader: str,
+    ratio: float,
+    *,
+    solref: tuple[float, float] = (0.005, 1.0),
+    solimp: tuple[float, float, float] = (0.95, 0.99, 0.001),
+) -> None:
+    """Joint equality ``q_follower = ratio * q_leader`` (stiff, as the Menagerie hands use)."""
+    eq = spec.add_equality()
+    eq.type = mujoco.mjtEq.mjEQ_JOINT
+    eq.name1, eq.name2 = follower, leader
+    data = np.array(eq.data, dtype=float)
+    data[:5] = (0.0, ratio, 0.0, 0.0, 0.0)
+    eq.data = data
+    eq.solref = _f64(*solref)
+    eq.solimp = _f64(*solimp, 0.5, 2.0)
 
 
 def add_excludes(spec: mujoco.MjSpec, pairs: Iterable[tuple[str, str]]) -> None:
@@ -311,34 +360,35 @@ def add_scene(
     elevation: float = -20.0,
 ) -> mujoco.MjSpec:
     """Add a floor, lights, a gradient sky and a checker ground, like the Menagerie scenes."""
-    spec.stat.center = list(centre)
+    spec.stat.center = _f64(*centre)
     spec.stat.extent = extent
-    spec.visual.headlight.diffuse = [0.6, 0.6, 0.6]
-    spec.visual.headlight.ambient = [0.3, 0.3, 0.3]
-    spec.visual.headlight.specular = [0.0, 0.0, 0.0]
-    spec.visual.rgba.haze = [0.15, 0.25, 0.35, 1.0]
+    headlight = spec.visual.headlight
+    headlight.diffuse = np.full(3, 0.6, dtype=np.float32)
+    headlight.ambient = np.full(3, 0.3, dtype=np.float32)
+    headlight.specular = np.zeros(3, dtype=np.float32)
+    spec.visual.rgba.haze = np.array([0.15, 0.25, 0.35, 1.0], dtype=np.float32)
     spec.visual.global_.azimuth = azimuth
     spec.visual.global_.elevation = elevation
     sky = spec.add_texture(name="skybox", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX)
     sky.builtin = mujoco.mjtBuiltin.mjBUILTIN_GRADIENT
-    sky.rgb1, sky.rgb2 = [0.3, 0.5, 0.7], [0.0, 0.0, 0.0]
+    sky.rgb1, sky.rgb2 = _f64(0.3, 0.5, 0.7), _f64(0.0, 0.0, 0.0)
     sky.width, sky.height = 512, 3072
     ground = spec.add_texture(name="groundplane", type=mujoco.mjtTexture.mjTEXTURE_2D)
     ground.builtin = mujoco.mjtBuiltin.mjBUILTIN_CHECKER
     ground.mark = mujoco.mjtMark.mjMARK_EDGE
-    ground.rgb1, ground.rgb2 = [0.2, 0.3, 0.4], [0.1, 0.2, 0.3]
-    ground.markrgb = [0.8, 0.8, 0.8]
+    ground.rgb1, ground.rgb2 = _f64(0.2, 0.3, 0.4), _f64(0.1, 0.2, 0.3)
+    ground.markrgb = _f64(0.8, 0.8, 0.8)
     ground.width, ground.height = 300, 300
     material = spec.add_material(name="groundplane")
     material.textures = ["", "groundplane"] + [""] * 8
     material.texuniform = True
-    material.texrepeat = [5.0, 5.0]
+    material.texrepeat = np.array([5.0, 5.0], dtype=np.float32)
     material.reflectance = 0.2
     spec.worldbody.add_light(name="top", pos=[0.0, 0.0, 2.0])
     sun = spec.worldbody.add_light(pos=[0.0, 0.0, 1.5], dir=[0.0, 0.0, -1.0])
     sun.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
     floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE)
-    floor.size = [0.0, 0.0, 0.05]
+    floor.size = _f64(0.0, 0.0, 0.05)
     floor.material = "groundplane"
     return spec
 

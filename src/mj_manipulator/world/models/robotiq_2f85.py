@@ -37,8 +37,12 @@ from mj_manipulator.world.models.parts import (
     Joint,
     Link,
     Palette,
+    Servo,
     add_chain,
     add_excludes,
+    add_fixed_tendon,
+    add_joint_coupling,
+    add_servos,
     box,
     capsule,
     cylinder,
@@ -96,7 +100,11 @@ GRIPPER_PALETTE = Palette(
 _ID = (1.0, 0.0, 0.0, 0.0)
 _X = (1.0, 0.0, 0.0)
 _STIFF_LIMIT = ((0.005, 1.0), (0.95, 0.99, 0.001, 0.5, 2.0))
-_EQ_SOLREF, _EQ_SOLIMP = [0.005, 1.0], [0.95, 0.99, 0.001, 0.5, 2.0]
+#: The Menagerie's hand servo on tendon ``split``: kp 100, kd 10, ±5 N, ctrl 0 .. 255.
+GRIPPER_SERVO = Servo(
+    GRIPPER_ACTUATOR, "split", 100.0, 10.0, 0.0, 255.0, 5.0, tendon=True,
+    gain=DRIVER_TRAVEL * 100.0 / 255.0,
+)  # fmt: skip
 
 _MOUNT = (cylinder((0.0, 0.0, -0.007), (0.0, 0.0, 0.0069), 0.0375, BLACK),)
 #: Housing in the ``base`` frame: round below, a slab between the linkages above; its top
@@ -108,11 +116,18 @@ _HOUSING = (
 )
 #: Proximal link (driver frame: z along the link): the inner bar and the folded outer bar.
 _DRIVER = (
-    box((0.0, 0.0006, 0.0286), (0.0195, 0.0066, 0.0346), GREY),
+    box((0.0, 0.0006, 0.0267), (0.0195, 0.0066, 0.0327), GREY),
     capsule((0.0, 0.0309, 0.0127), (0.0, 0.0283, 0.0528), 0.0232, GREY),
 )
 _FOLLOWER = (box((0.0, 0.0085, 0.0108), (0.0075, 0.0149, 0.0253), BLACK),)
 _PAD_HALF = (0.011, 0.004, 0.009375)
+#: The pads pivot about their centre line (x) on a spring, up to ±PAD_TILT rad, so they
+#: settle flat on a slightly misaligned object instead of levering it (the adaptive part).
+PAD_TILT = 0.1
+PAD_STIFFNESS = 1.0
+#: Pad friction (sliding, torsional, rolling): the values ``load_robotiq_2f85_spec`` gives
+#: the Menagerie pads.
+PAD_FRICTION = (1.5, 0.05, 0.0001)
 
 
 def _side(sign: int) -> tuple[Link, ...]:
@@ -145,6 +160,8 @@ def _side(sign: int) -> tuple[Link, ...]:
         Link(f"{side}_pad", PAD_OFFSET, _ID,
              Inertia(0.00480281, (0.0, -0.000819379, -0.000261264),
                      (5.245e-07, 6.748e-07, 1.861e-07, 0.0, 0.0, 0.0)),
+             Joint(f"{side}_pad_joint", -PAD_TILT, PAD_TILT, _X, armature=0.0005, damping=0.01,
+                   stiffness=PAD_STIFFNESS),
              collision=pads, visual=recolour(pads, PAD)),
     )  # fmt: skip
 
@@ -166,29 +183,18 @@ LINKS = (
 )  # fmt: skip
 
 
-def _joint_equality(spec: mujoco.MjSpec, first: str, second: str, ratio: float) -> None:
-    eq = spec.add_equality()
-    eq.type = mujoco.mjtEq.mjEQ_JOINT
-    eq.name1, eq.name2 = first, second
-    data = np.array(eq.data, dtype=float)
-    data[:5] = (0.0, ratio, 0.0, 0.0, 0.0)
-    eq.data = data
-    eq.solref = list(_EQ_SOLREF)
-    eq.solimp = list(_EQ_SOLIMP)
-
-
 def _tune(spec: mujoco.MjSpec) -> None:
-    """Stiff joint limits and the Menagerie's pad contact parameters."""
+    """Stiff joint limits and the pads' contact parameters."""
     solref, solimp = _STIFF_LIMIT
     for joint in spec.joints:
-        joint.solref_limit = list(solref)
-        joint.solimp_limit = list(solimp)
+        joint.solref_limit = np.array(solref)
+        joint.solimp_limit = np.array(solimp)
     for side in ("left", "right"):
-        for k, friction in ((1, 0.7), (2, 0.6)):
+        for k in (1, 2):
             geom = spec.geom(f"{side}_pad{k}")
-            geom.friction = [friction, 0.005, 0.0001]
-            geom.solref = [0.004, 1.0]
-            geom.solimp = [0.95, 0.99, 0.001, 0.5, 2.0]
+            geom.friction = np.array(PAD_FRICTION)
+            geom.solref = np.array([0.004, 1.0])
+            geom.solimp = np.array([0.95, 0.99, 0.001, 0.5, 2.0])
             geom.priority = 1
 
 
@@ -201,32 +207,14 @@ def robotiq_2f85_spec() -> mujoco.MjSpec:
     add_chain(spec, spec.worldbody, LINKS, GRIPPER_PALETTE)
     _tune(spec)
     for side in ("left", "right"):
-        _joint_equality(spec, f"{side}_follower_joint", f"{side}_driver_joint", -1.0)
-    _joint_equality(spec, "left_driver_joint", "right_driver_joint", 1.0)
-    tendon = spec.add_tendon()
-    tendon.name = "split"
-    tendon.wrap_joint("right_driver_joint", 0.5)
-    tendon.wrap_joint("left_driver_joint", 0.5)
-    act = spec.add_actuator()
-    act.name = GRIPPER_ACTUATOR
-    act.trntype = mujoco.mjtTrn.mjTRN_TENDON
-    act.target = "split"
-    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-    act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-    act.gainprm = [DRIVER_TRAVEL * 100.0 / 255.0] + [0.0] * 9
-    act.biasprm = [0.0, -100.0, -10.0] + [0.0] * 7
-    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    act.ctrlrange = [0.0, 255.0]
-    act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    act.forcerange = [-5.0, 5.0]
-    add_excludes(
-        spec,
-        [
-            ("base", f"{side}_{part}")
-            for side in ("left", "right")
-            for part in ("driver", "follower")
-        ],
-    )
+        add_joint_coupling(spec, f"{side}_follower_joint", f"{side}_driver_joint", -1.0)
+    add_joint_coupling(spec, "left_driver_joint", "right_driver_joint", 1.0)
+    add_fixed_tendon(spec, "split", [("right_driver_joint", 0.5), ("left_driver_joint", 0.5)])
+    add_servos(spec, [GRIPPER_SERVO])
+    # base and the links weld to the world when the gripper stands alone, which disables
+    # MuJoCo's parent-child filter; exclude them explicitly (the Menagerie does too)
+    links = [f"{side}_{part}" for side in ("left", "right") for part in ("driver", "follower")]
+    add_excludes(spec, [("base", link) for link in links])
     return spec
 
 

@@ -23,6 +23,7 @@ from mj_manipulator.world.models.parts import (
     Palette,
     Servo,
     add_chain,
+    add_excludes,
     add_key,
     add_servos,
     cylinder,
@@ -143,5 +144,7 @@ def ur5e_spec() -> mujoco.MjSpec:
     spec = new_robot_spec(UR5E_MODEL_NAME)
     add_chain(spec, spec.worldbody, LINKS, UR5E_PALETTE)
     add_servos(spec, SERVOS)
+    # the base is welded to the world, so MuJoCo's parent-child filter does not cover it
+    add_excludes(spec, [("base", "shoulder_link")])
     add_key(spec, "home", UR5E_HOME, UR5E_HOME)
     return spec

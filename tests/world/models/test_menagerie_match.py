@@ -21,7 +21,7 @@ from mj_manipulator.world.models import (
     BUILTIN_2F85_TRAJECTORY_JOINTS,
     builtin_model_spec,
 )
-from mj_manipulator.world.models.envelope import collidable_mesh_spec, compare_body
+from mj_manipulator.world.models.envelope import collidable_mesh_spec, compare_body, compare_posed
 
 #: (fixture, Menagerie file, built-in name, bodies whose frames are compared, mesh group).
 ROBOTS = {
@@ -161,3 +161,31 @@ def test_gripper_pads_follow_the_menagerie_pad_path(robotiq_2f85_dir):
     np.testing.assert_allclose(a[-1], b[-1], atol=5e-4)
     assert np.abs(a - b).max() < 2e-3
     assert mine.body_mass.sum() == pytest.approx(ref.body_mass.sum(), rel=1e-4)
+
+
+def _pose(model, data, table, joints, fraction):
+    for i, joint in enumerate(joints):
+        adr = model.jnt_qposadr[model.joint(joint).id]
+        data.qpos[adr] = np.interp(fraction, table[:, 0], table[:, 1 + i])
+    mujoco.mj_kinematics(model, data)
+
+
+def test_gripper_primitives_cover_the_menagerie_linkage_through_the_stroke(robotiq_2f85_dir):
+    spec = mujoco.MjSpec.from_file(str(robotiq_2f85_dir / "2f85.xml"))
+    ref = collidable_mesh_spec(spec).compile()
+    mine = builtin_model_spec("robotiq_2f85").compile()
+    d_ref, d_mine = mujoco.MjData(ref), mujoco.MjData(mine)
+    real = ("driver", "coupler", "spring_link", "follower")
+    groups = [(["base_mount", "base"], ["base_mount", "base"])] + [
+        ([f"{s}_{p}" for p in real], [f"{s}_{p}" for p in ("driver", "follower", "pad")])
+        for s in ("left", "right")
+    ]
+    for fraction in (0.0, 0.5, 1.0):
+        _pose(ref, d_ref, ROBOTIQ_2F85_TRAJECTORY, ROBOTIQ_2F85_TRAJECTORY_JOINTS, fraction)
+        _pose(mine, d_mine, BUILTIN_2F85_TRAJECTORY, BUILTIN_2F85_TRAJECTORY_JOINTS, fraction)
+        for ref_bodies, my_bodies in groups:
+            result = compare_posed(
+                (ref, d_ref), (mine, d_mine), ref_bodies, my_bodies,
+                reference_groups=(3,), samples=20_000,
+            )  # fmt: skip
+            assert result.coverage >= 0.99, (fraction, result)

@@ -21,13 +21,13 @@ import mujoco
 
 from mj_manipulator.world.models.iiwa14 import iiwa14_spec
 from mj_manipulator.world.models.panda import panda_spec
-from mj_manipulator.world.models.parts import add_scene
 from mj_manipulator.world.models.robotiq_2f85 import (
     BUILTIN_2F85_TRAJECTORY,
     BUILTIN_2F85_TRAJECTORY_JOINTS,
     attach_builtin_2f85,
     robotiq_2f85_spec,
 )
+from mj_manipulator.world.models.scene import add_scene
 from mj_manipulator.world.models.ur5e import ur5e_spec
 
 

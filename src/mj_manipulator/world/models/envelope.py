@@ -68,8 +68,13 @@ def collidable_mesh_spec(spec: mujoco.MjSpec) -> mujoco.MjSpec:
     return out
 
 
-def _geom_frame(model: mujoco.MjModel, geom: int) -> tuple[np.ndarray, np.ndarray]:
-    return quat_to_matrix(model.geom_quat[geom]), model.geom_pos[geom].copy()
+def _geom_frame(
+    model: mujoco.MjModel, geom: int, data: mujoco.MjData | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation and position of a geom in its body frame, or in the world with ``data``."""
+    if data is None:
+        return quat_to_matrix(model.geom_quat[geom]), model.geom_pos[geom].copy()
+    return data.geom_xmat[geom].reshape(3, 3).copy(), data.geom_xpos[geom].copy()
 
 
 def body_geoms(
@@ -86,16 +91,22 @@ def body_geoms(
     return out
 
 
-def mesh_vertices(model: mujoco.MjModel, geom: int) -> np.ndarray:
-    """Vertices of a mesh geom's mesh in its body frame, (N, 3)."""
+def mesh_vertices(
+    model: mujoco.MjModel, geom: int, data: mujoco.MjData | None = None
+) -> np.ndarray:
+    """Vertices of a mesh geom's mesh in its body frame (world frame with ``data``), (N, 3)."""
     mesh = int(model.geom_dataid[geom])
     adr, num = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
-    R, p = _geom_frame(model, geom)
+    R, p = _geom_frame(model, geom, data)
     return model.mesh_vert[adr : adr + num] @ R.T + p
 
 
-def mesh_hull_planes(model: mujoco.MjModel, geom: int) -> tuple[np.ndarray, np.ndarray]:
+def mesh_hull_planes(
+    model: mujoco.MjModel, geom: int, data: mujoco.MjData | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Outward normals (F, 3) and offsets (F,) of a mesh geom's convex hull, body frame.
+
+    With ``data`` the planes are in the world frame instead.
 
     A point ``x`` is inside the hull when ``normals @ x <= offsets`` for every face. Needs
     the compiled hull (``mesh_graph``), which MuJoCo builds for colliding mesh geoms only
@@ -121,19 +132,25 @@ def mesh_hull_planes(model: mujoco.MjModel, geom: int) -> tuple[np.ndarray, np.n
     flip = normals @ centroid > offsets  # orient every face away from the centroid
     normals[flip] *= -1.0
     offsets[flip] *= -1.0
-    R, p = _geom_frame(model, geom)
-    normals_body = normals @ R.T
-    return normals_body, offsets + normals_body @ p
+    R, p = _geom_frame(model, geom, data)
+    normals_out = normals @ R.T
+    return normals_out, offsets + normals_out @ p
 
 
 def primitive_distance(
-    model: mujoco.MjModel, geoms: Sequence[int], points: np.ndarray
+    model: mujoco.MjModel,
+    geoms: Sequence[int],
+    points: np.ndarray,
+    data: mujoco.MjData | None = None,
 ) -> np.ndarray:
-    """Signed distance (m) of body-frame ``points`` (N, 3) to the union of primitive geoms."""
+    """Signed distance (m) of ``points`` (N, 3) to the union of primitive geoms.
+
+    Points are in the geoms' body frame, or in the world frame when ``data`` is given.
+    """
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     best = np.full(pts.shape[0], np.inf)
     for g in geoms:
-        R, p = _geom_frame(model, g)
+        R, p = _geom_frame(model, g, data)
         local = (pts - p) @ R
         kind = int(model.geom_type[g])
         size = model.geom_size[g]
@@ -154,10 +171,12 @@ def primitive_distance(
     return best
 
 
-def _primitive_bounds(model: mujoco.MjModel, geoms: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+def _primitive_bounds(
+    model: mujoco.MjModel, geoms: Sequence[int], data: mujoco.MjData | None
+) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for g in geoms:
-        R, p = _geom_frame(model, g)
+        R, p = _geom_frame(model, g, data)
         size = model.geom_size[g]
         kind = int(model.geom_type[g])
         if kind == _SPHERE:
@@ -169,6 +188,64 @@ def _primitive_bounds(model: mujoco.MjModel, geoms: Sequence[int]) -> tuple[np.n
         extent = np.abs(R) @ half
         lo, hi = np.minimum(lo, p - extent), np.maximum(hi, p + extent)
     return lo, hi
+
+
+def _colliding_primitives(
+    model: mujoco.MjModel, bodies: Sequence[str], groups: Sequence[int] | None
+) -> list[int]:
+    out = []
+    for body in bodies:
+        for g in body_geoms(model, body, types=PRIMITIVE_TYPES, groups=groups):
+            if model.geom_contype[g] or model.geom_conaffinity[g]:
+                out.append(g)
+    if not out:
+        raise ValueError(f"candidate bodies {list(bodies)} have no colliding primitive geoms")
+    return out
+
+
+def _reference_meshes(
+    model: mujoco.MjModel, bodies: Sequence[str], groups: Sequence[int] | None
+) -> list[int]:
+    out = [g for body in bodies for g in body_geoms(model, body, types=(_MESH,), groups=groups)]
+    if not out:
+        raise ValueError(f"reference bodies {list(bodies)} have no mesh geoms in groups {groups}")
+    return out
+
+
+def _measure(
+    label: str,
+    reference: tuple[mujoco.MjModel, list[int], mujoco.MjData | None],
+    candidate: tuple[mujoco.MjModel, list[int], mujoco.MjData | None],
+    tolerance: float,
+    samples: int,
+    seed: int,
+) -> LinkEnvelope:
+    """Coverage and Monte-Carlo volumes of reference meshes against candidate primitives."""
+    tol = non_negative(tolerance, "tolerance")
+    n = integer(samples, "samples", minimum=1000)
+    ref_model, ref_geoms, ref_data = reference
+    cand_model, cand_geoms, cand_data = candidate
+    verts = np.vstack([mesh_vertices(ref_model, g, ref_data) for g in ref_geoms])
+    dist = primitive_distance(cand_model, cand_geoms, verts, cand_data)
+    hulls = [mesh_hull_planes(ref_model, g, ref_data) for g in ref_geoms]
+    lo, hi = _primitive_bounds(cand_model, cand_geoms, cand_data)
+    lo, hi = np.minimum(lo, verts.min(axis=0)), np.maximum(hi, verts.max(axis=0))
+    pts = np.random.default_rng(seed).uniform(lo, hi, size=(n, 3))
+    in_prims = primitive_distance(cand_model, cand_geoms, pts, cand_data) <= 0.0
+    in_ref = np.zeros(n, dtype=bool)
+    for normals, offsets in hulls:
+        in_ref |= np.all(pts @ normals.T <= offsets + 1e-9, axis=1)
+    cell = float(np.prod(hi - lo)) / n
+    return LinkEnvelope(
+        body=label,
+        vertices=int(verts.shape[0]),
+        coverage=float(np.mean(dist <= tol)),
+        inside=float(np.mean(dist <= _ON_SURFACE)),
+        tolerance=tol,
+        reference_volume=cell * int(in_ref.sum()),
+        primitive_volume=cell * int(in_prims.sum()),
+        excess_volume=cell * int((in_prims & ~in_ref).sum()),
+    )
 
 
 def compare_body(
@@ -184,40 +261,40 @@ def compare_body(
 ) -> LinkEnvelope:
     """Compare ``body``'s reference meshes with the candidate's colliding primitives.
 
-    ``reference_groups`` picks the reference mesh geoms by geom group (None: every mesh
-    geom of the body); the candidate's geoms are its primitives with contype or conaffinity
-    set (in ``candidate_groups`` when given). Every reference mesh needs a compiled hull.
+    Both are taken in the body frame, so the models need the same body frames but no
+    common configuration. ``reference_groups`` picks the reference mesh geoms by geom group
+    (None: every mesh geom of the body); the candidate's geoms are its primitives with
+    contype or conaffinity set (in ``candidate_groups`` when given). Every reference mesh
+    needs a compiled hull.
     """
-    tol = non_negative(tolerance, "tolerance")
-    n = integer(samples, "samples", minimum=1000)
-    ref = body_geoms(reference, body, types=(_MESH,), groups=reference_groups)
-    if not ref:
-        raise ValueError(f"reference body {body!r} has no mesh geoms in groups {reference_groups}")
-    cand = [
-        g
-        for g in body_geoms(candidate, body, types=PRIMITIVE_TYPES, groups=candidate_groups)
-        if candidate.geom_contype[g] or candidate.geom_conaffinity[g]
-    ]
-    if not cand:
-        raise ValueError(f"candidate body {body!r} has no colliding primitive geoms")
-    verts = np.vstack([mesh_vertices(reference, g) for g in ref])
-    dist = primitive_distance(candidate, cand, verts)
-    hulls = [mesh_hull_planes(reference, g) for g in ref]
-    lo, hi = _primitive_bounds(candidate, cand)
-    lo, hi = np.minimum(lo, verts.min(axis=0)), np.maximum(hi, verts.max(axis=0))
-    pts = np.random.default_rng(seed).uniform(lo, hi, size=(n, 3))
-    in_prims = primitive_distance(candidate, cand, pts) <= 0.0
-    in_ref = np.zeros(n, dtype=bool)
-    for normals, offsets in hulls:
-        in_ref |= np.all(pts @ normals.T <= offsets + 1e-9, axis=1)
-    cell = float(np.prod(hi - lo)) / n
-    return LinkEnvelope(
-        body=body,
-        vertices=int(verts.shape[0]),
-        coverage=float(np.mean(dist <= tol)),
-        inside=float(np.mean(dist <= _ON_SURFACE)),
-        tolerance=tol,
-        reference_volume=cell * int(in_ref.sum()),
-        primitive_volume=cell * int(in_prims.sum()),
-        excess_volume=cell * int((in_prims & ~in_ref).sum()),
+    ref = _reference_meshes(reference, [body], reference_groups)
+    cand = _colliding_primitives(candidate, [body], candidate_groups)
+    return _measure(body, (reference, ref, None), (candidate, cand, None), tolerance, samples, seed)
+
+
+def compare_posed(
+    reference: tuple[mujoco.MjModel, mujoco.MjData],
+    candidate: tuple[mujoco.MjModel, mujoco.MjData],
+    reference_bodies: Sequence[str],
+    candidate_bodies: Sequence[str],
+    *,
+    label: str = "",
+    reference_groups: Sequence[int] | None = None,
+    tolerance: float = 0.005,
+    samples: int = 200_000,
+    seed: int = 0,
+) -> LinkEnvelope:
+    """Compare groups of bodies of two posed models in the world frame.
+
+    For mechanisms whose bodies differ between the models (a linkage modelled with fewer
+    links): pose both (``mj_kinematics``) in matching configurations, then compare the
+    reference bodies' meshes with the candidate bodies' colliding primitives.
+    """
+    ref_model, ref_data = reference
+    cand_model, cand_data = candidate
+    ref = _reference_meshes(ref_model, reference_bodies, reference_groups)
+    cand = _colliding_primitives(cand_model, candidate_bodies, None)
+    name = label or "+".join(candidate_bodies)
+    return _measure(
+        name, (ref_model, ref, ref_data), (cand_model, cand, cand_data), tolerance, samples, seed
     )

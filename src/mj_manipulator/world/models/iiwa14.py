@@ -17,16 +17,15 @@ import math
 
 import mujoco
 
+from mj_manipulator.world.models.actuation import Servo, add_servos
 from mj_manipulator.world.models.parts import (
     Inertia,
     Joint,
     Link,
     Palette,
-    Servo,
     add_chain,
     add_excludes,
     add_key,
-    add_servos,
     box,
     capsule,
     cylinder,

@@ -22,18 +22,20 @@ from dataclasses import replace
 
 import mujoco
 
+from mj_manipulator.world.models.actuation import (
+    Servo,
+    add_fixed_tendon,
+    add_joint_coupling,
+    add_servos,
+)
 from mj_manipulator.world.models.parts import (
     Inertia,
     Joint,
     Link,
     Palette,
-    Servo,
     Shape,
     add_chain,
-    add_fixed_tendon,
-    add_joint_coupling,
     add_key,
-    add_servos,
     box,
     capsule,
     cylinder,
@@ -63,10 +65,6 @@ _ARMATURE, _DAMPING = 0.1, 1.0
 
 def _joint(name: str, lower: float = -_LIMIT, upper: float = _LIMIT) -> Joint:
     return Joint(name, lower, upper, armature=_ARMATURE, damping=_DAMPING)
-
-
-def _with_bands(shapes: tuple[Shape, ...], bands: tuple[Shape, ...] = ()) -> tuple[Shape, ...]:
-    return shapes + bands
 
 
 _LINK0 = (
@@ -142,7 +140,7 @@ LINKS = (
         Inertia(0.629769, (-0.041018, -0.00014, 0.049974),
                 (0.00315, 0.00388, 0.004285, 8.2904e-7, 0.00015, 8.2299e-6)),
         collision=_LINK0,
-        visual=_with_bands(_LINK0, (_band((0, 0, 0.13), (0, 0, 0.141), 0.0565),)),
+        visual=(*_LINK0, _band((0, 0, 0.13), (0, 0, 0.141), 0.0565)),
     ),
     Link(
         "link1", (0.0, 0.0, 0.333), _ID,
@@ -161,41 +159,41 @@ LINKS = (
         Inertia(3.228604, (0.027518, 0.039252, -0.066502),
                 (0.037242, 0.036155, 0.01083, -0.004761, -0.011396, -0.012805)),
         _joint("joint3"), _LINK3,
-        _with_bands(_LINK3, (_band((0.0825, 0.066, 0), (0.0825, 0.075, 0), 0.054),)),
+        (*_LINK3, _band((0.0825, 0.066, 0), (0.0825, 0.075, 0), 0.054)),
     ),
     Link(
         "link4", (0.0825, 0.0, 0.0), _PLUS_X,
         Inertia(3.587895, (-0.05317, 0.104419, 0.027454),
                 (0.025853, 0.019552, 0.028323, 0.007796, -0.001332, 0.008641)),
         _joint("joint4", -3.0718, -0.0698), _LINK4,
-        _with_bands(_LINK4, (_band((0, 0, 0.066), (0, 0, 0.075), 0.054),)),
+        (*_LINK4, _band((0, 0, 0.066), (0, 0, 0.075), 0.054)),
     ),
     Link(
         "link5", (-0.0825, 0.384, 0.0), _MINUS_X,
         Inertia(1.225946, (-0.011953, 0.041065, -0.038437),
                 (0.035549, 0.029474, 0.008627, -0.002117, -0.004037, 0.000229)),
         _joint("joint5"), _LINK5,
-        _with_bands(_LINK5, (_band((0, 0.1, 0), (0, 0.12, 0), 0.0535),)),
+        (*_LINK5, _band((0, 0.1, 0), (0, 0.12, 0), 0.0535)),
     ),
     Link(
         "link6", (0.0, 0.0, 0.0), _PLUS_X,
         Inertia(1.666555, (0.060149, -0.014117, -0.010517),
                 (0.001964, 0.004354, 0.005433, 0.000109, -0.001158, 0.000341)),
         _joint("joint6", -0.0175, 3.7525), _LINK6,
-        _with_bands(_LINK6, (_band((0.0867, -0.05, 0), (0.0867, -0.04, 0), 0.0465),)),
+        (*_LINK6, _band((0.0867, -0.05, 0), (0.0867, -0.04, 0), 0.0465)),
     ),
     Link(
         "link7", (0.088, 0.0, 0.0), _PLUS_X,
         Inertia(0.735522, (0.010517, -0.004252, 0.061597),
                 (0.012516, 0.010027, 0.004815, -0.000428, -0.001196, -0.000741)),
         _joint("joint7"), _LINK7,
-        _with_bands(_LINK7, (_band((-0.004, -0.003, 0.095), (-0.004, -0.003, 0.107), 0.05),)),
+        (*_LINK7, _band((-0.004, -0.003, 0.095), (-0.004, -0.003, 0.107), 0.05)),
     ),
     Link(
         "hand", (0.0, 0.0, 0.107), quat_about("z", -45),
         Inertia(0.73, (-0.01, 0.0, 0.03), (0.001, 0.0025, 0.0017)),
         collision=_HAND,
-        visual=_with_bands(_HAND, (box((0.0, 0.0, -0.02), (0.03, 0.045, 0.006), DARK),)),
+        visual=(*_HAND, box((0.0, 0.0, -0.02), (0.03, 0.045, 0.006), DARK)),
     ),
     Link(
         "left_finger", (0.0, 0.0, 0.0584), _ID,

@@ -1,8 +1,9 @@
-"""Building blocks of the built-in robot models: shapes, links, joints, servos and scenes.
+"""Building blocks of the built-in robot models: shapes, inertias, joints and link chains.
 
 A robot module describes its links as data (:class:`Link`: frame, joint, inertia, collision
 and visual :class:`Shape`\\ s) and hands the chain to :func:`add_chain`, which adds the bodies
-to an ``mujoco.MjSpec``. Collision geoms go to group 3 and visual geoms to group 2 with
+to an ``mujoco.MjSpec``; :mod:`.actuation` adds servos, tendons and couplings, :mod:`.scene`
+the floor and lights. Collision geoms go to group 3 and visual geoms to group 2 with
 contype = conaffinity = 0, the layout of the MuJoCo Menagerie models. Visual geoms carry no
 mass: every body gets an explicit inertia.
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -34,7 +35,7 @@ Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 
-def _f64(*values: float) -> np.ndarray:
+def f64(*values: float) -> np.ndarray:
     """The values as a float64 array (what the MjSpec vector attributes take)."""
     return np.array(values, dtype=float)
 
@@ -151,31 +152,11 @@ class Link:
     sites: tuple[tuple[str, Vec3, Quat], ...] = ()
 
 
-@dataclass(frozen=True)
-class Servo:
-    """A position servo ``force = gain ctrl - kp q - kd qdot`` on a joint or a tendon.
-
-    ``gain`` defaults to ``kp`` (ctrl is the target position); the hand servos use
-    ``gain = kp * travel / 255`` so that ctrl 0..255 spans the travel, as the Menagerie does.
-    """
-
-    name: str
-    target: str
-    kp: float
-    kd: float
-    ctrl_lower: float
-    ctrl_upper: float
-    force_limit: float | None = None
-    tendon: bool = False
-    gain: float | None = None
-
-
 @dataclass
 class Palette:
     """Visual colours of one robot, indexed by :attr:`Shape.colour`."""
 
     colours: Sequence[tuple[float, float, float, float]]
-    names: list[str] = field(default_factory=list)
 
 
 def add_shape(
@@ -194,17 +175,17 @@ def add_shape(
     if shape.kind in ("capsule", "cylinder"):
         if shape.b is None:
             raise ValueError(f"{shape.kind} needs both end points")
-        geom.fromto = _f64(*shape.a, *shape.b)
-        geom.size = _f64(shape.radius, 0.0, 0.0)
+        geom.fromto = f64(*shape.a, *shape.b)
+        geom.size = f64(shape.radius, 0.0, 0.0)
     elif shape.kind == "sphere":
-        geom.pos = _f64(*shape.a)
-        geom.size = _f64(shape.radius, 0.0, 0.0)
+        geom.pos = f64(*shape.a)
+        geom.size = f64(shape.radius, 0.0, 0.0)
     else:
         if shape.half is None:
             raise ValueError("box needs half sizes")
-        geom.pos = _f64(*shape.a)
-        geom.quat = _f64(*shape.quat)
-        geom.size = _f64(*shape.half)
+        geom.pos = f64(*shape.a)
+        geom.quat = f64(*shape.quat)
+        geom.size = f64(*shape.half)
     geom.rgba = np.asarray(rgba, dtype=np.float32)
     if visual:
         geom.contype = 0
@@ -243,7 +224,7 @@ def add_chain(
             add_shape(body, shape, visual=True, rgba=palette.colours[shape.colour])
         for site_name, pos, quat in link.sites:
             site = body.add_site(name=site_name, pos=list(pos), quat=list(quat))
-            site.size = _f64(0.001, 0.001, 0.001)
+            site.size = f64(0.001, 0.001, 0.001)
             site.group = 4
         bodies[link.name] = body
         previous = body
@@ -253,12 +234,12 @@ def add_chain(
 def _set_inertia(body: mujoco.MjsBody, inertia: Inertia) -> None:
     body.explicitinertial = True
     body.mass = inertia.mass
-    body.ipos = _f64(*inertia.com)
+    body.ipos = f64(*inertia.com)
     if len(inertia.moments) == 6:
-        body.fullinertia = _f64(*inertia.moments)
+        body.fullinertia = f64(*inertia.moments)
     elif len(inertia.moments) == 3:
-        body.inertia = _f64(*inertia.moments)
-        body.iquat = _f64(*inertia.quat)
+        body.inertia = f64(*inertia.moments)
+        body.iquat = f64(*inertia.quat)
     else:
         raise ValueError(f"moments must have 3 or 6 entries, got {len(inertia.moments)}")
 
@@ -267,62 +248,15 @@ def _add_joint(body: mujoco.MjsBody, joint: Joint) -> mujoco.MjsJoint:
     jnt = body.add_joint()
     jnt.name = joint.name
     jnt.type = mujoco.mjtJoint.mjJNT_SLIDE if joint.slide else mujoco.mjtJoint.mjJNT_HINGE
-    jnt.axis = _f64(*joint.axis)
-    jnt.pos = _f64(*joint.pos)
-    jnt.range = _f64(joint.lower, joint.upper)
+    jnt.axis = f64(*joint.axis)
+    jnt.pos = f64(*joint.pos)
+    jnt.range = f64(joint.lower, joint.upper)
     jnt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
     jnt.armature = joint.armature
-    jnt.damping = _f64(joint.damping, 0.0, 0.0)
+    jnt.damping = f64(joint.damping, 0.0, 0.0)
     if joint.stiffness:
-        jnt.stiffness = _f64(joint.stiffness, 0.0, 0.0)
+        jnt.stiffness = f64(joint.stiffness, 0.0, 0.0)
     return jnt
-
-
-def add_servos(spec: mujoco.MjSpec, servos: Iterable[Servo]) -> None:
-    """Add position servos (general actuators with affine bias) in order."""
-    for servo in servos:
-        act = spec.add_actuator()
-        act.name = servo.name
-        act.trntype = mujoco.mjtTrn.mjTRN_TENDON if servo.tendon else mujoco.mjtTrn.mjTRN_JOINT
-        act.target = servo.target
-        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        gain = servo.kp if servo.gain is None else servo.gain
-        act.gainprm = _f64(gain, *[0.0] * 9)
-        act.biasprm = _f64(0.0, -servo.kp, -servo.kd, *[0.0] * 7)
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.ctrlrange = _f64(servo.ctrl_lower, servo.ctrl_upper)
-        if servo.force_limit is not None:
-            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.forcerange = _f64(-servo.force_limit, servo.force_limit)
-
-
-def add_fixed_tendon(spec: mujoco.MjSpec, name: str, joints: Iterable[tuple[str, float]]) -> None:
-    """A fixed tendon: the weighted sum of joint positions (``(joint, coefficient)`` pairs)."""
-    tendon = spec.add_tendon()
-    tendon.name = name
-    for joint, coef in joints:
-        tendon.wrap_joint(joint, coef)
-
-
-def add_joint_coupling(
-    spec: mujoco.MjSpec,
-    follower: str,
-    leader: str,
-    ratio: float,
-    *,
-    solref: tuple[float, float] = (0.005, 1.0),
-    solimp: tuple[float, float, float] = (0.95, 0.99, 0.001),
-) -> None:
-    """Joint equality ``q_follower = ratio * q_leader`` (stiff, as the Menagerie hands use)."""
-    eq = spec.add_equality()
-    eq.type = mujoco.mjtEq.mjEQ_JOINT
-    eq.name1, eq.name2 = follower, leader
-    data = np.array(eq.data, dtype=float)
-    data[:5] = (0.0, ratio, 0.0, 0.0, 0.0)
-    eq.data = data
-    eq.solref = _f64(*solref)
-    eq.solimp = _f64(*solimp, 0.5, 2.0)
 
 
 def add_excludes(spec: mujoco.MjSpec, pairs: Iterable[tuple[str, str]]) -> None:
@@ -349,56 +283,3 @@ def new_robot_spec(model_name: str) -> mujoco.MjSpec:
     spec.compiler.autolimits = True
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     return spec
-
-
-def add_scene(
-    spec: mujoco.MjSpec,
-    *,
-    centre: Vec3 = (0.3, 0.0, 0.4),
-    extent: float = 1.0,
-    azimuth: float = 120.0,
-    elevation: float = -20.0,
-) -> mujoco.MjSpec:
-    """Add a floor, lights, a gradient sky and a checker ground, like the Menagerie scenes."""
-    spec.stat.center = _f64(*centre)
-    spec.stat.extent = extent
-    headlight = spec.visual.headlight
-    headlight.diffuse = np.full(3, 0.6, dtype=np.float32)
-    headlight.ambient = np.full(3, 0.3, dtype=np.float32)
-    headlight.specular = np.zeros(3, dtype=np.float32)
-    spec.visual.rgba.haze = np.array([0.15, 0.25, 0.35, 1.0], dtype=np.float32)
-    spec.visual.global_.azimuth = azimuth
-    spec.visual.global_.elevation = elevation
-    sky = spec.add_texture(name="skybox", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX)
-    sky.builtin = mujoco.mjtBuiltin.mjBUILTIN_GRADIENT
-    sky.rgb1, sky.rgb2 = _f64(0.3, 0.5, 0.7), _f64(0.0, 0.0, 0.0)
-    sky.width, sky.height = 512, 3072
-    ground = spec.add_texture(name="groundplane", type=mujoco.mjtTexture.mjTEXTURE_2D)
-    ground.builtin = mujoco.mjtBuiltin.mjBUILTIN_CHECKER
-    ground.mark = mujoco.mjtMark.mjMARK_EDGE
-    ground.rgb1, ground.rgb2 = _f64(0.2, 0.3, 0.4), _f64(0.1, 0.2, 0.3)
-    ground.markrgb = _f64(0.8, 0.8, 0.8)
-    ground.width, ground.height = 300, 300
-    material = spec.add_material(name="groundplane")
-    material.textures = ["", "groundplane"] + [""] * 8
-    material.texuniform = True
-    material.texrepeat = np.array([5.0, 5.0], dtype=np.float32)
-    material.reflectance = 0.2
-    spec.worldbody.add_light(name="top", pos=[0.0, 0.0, 2.0])
-    sun = spec.worldbody.add_light(pos=[0.0, 0.0, 1.5], dir=[0.0, 0.0, -1.0])
-    sun.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
-    floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE)
-    floor.size = _f64(0.0, 0.0, 0.05)
-    floor.material = "groundplane"
-    return spec
-
-
-def inertia_about(inertia: Inertia) -> np.ndarray:
-    """The 3x3 inertia tensor of ``inertia`` about its centre of mass, in the body frame."""
-    m = inertia.moments
-    if len(m) == 6:
-        return np.array([[m[0], m[3], m[4]], [m[3], m[1], m[5]], [m[4], m[5], m[2]]])
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, np.asarray(inertia.quat, dtype=float))
-    R = rot.reshape(3, 3)
-    return R @ np.diag(m) @ R.T

@@ -10,13 +10,19 @@ apart), advancing 13 mm along the approach axis.
 
 This model builds that motion as an exact parallelogram: per side one proximal link
 (``<side>_driver``, hinged at the spring-link pivot, 0.0594 m long) and a distal link
-(``<side>_follower``, carrying ``<side>_pad``) whose hinge is coupled to the driver's by an
-equality ``follower = -driver``, so the pad stays parallel and its path matches the
-Menagerie pad path to 0.1 mm. The outer driver and coupler of the real linkage are folded
-into the proximal link's collision geometry. A joint equality keeps the two sides
-symmetric, and ``fingers_actuator`` drives tendon ``split`` (mean driver angle) with the
-Menagerie's position servo (kp 100, kd 10, ±5 N, ctrl 0 open .. 255 closed), so
-``fix_robotiq_grip_force`` applies unchanged.
+(``<side>_follower``) whose hinge is coupled to the driver's by an equality
+``follower = -driver``, so the pad stays parallel and moves on the Menagerie pad circle (the
+fit leaves 0.01 mm residuals). The outer driver and coupler of the real linkage have no
+bodies of their own; two capsules on the proximal link cover them over the whole stroke.
+The compliance of the real linkage is reduced to one passive joint per pad
+(``<side>_pad_joint``: a spring-loaded pivot about the pad's centre line, ±0.1 rad), which
+lets the pads settle flat on a slightly tilted object instead of levering it against its
+support. A joint equality keeps the two sides symmetric, and ``fingers_actuator`` drives
+tendon ``split`` (mean driver angle) with the Menagerie's position servo (kp 100, kd 10,
+±5 N, ctrl 0 open .. 255 closed), so ``fix_robotiq_grip_force`` applies unchanged; the pads
+get the friction ``load_robotiq_2f85_spec`` gives the Menagerie ones. The kinematic table
+for ``RobotiqGripper(trajectory=..., trajectory_joints=...)`` is
+:data:`BUILTIN_2F85_TRAJECTORY` over :data:`BUILTIN_2F85_TRAJECTORY_JOINTS`.
 
 Kept from the 2F-85 (the ``robotiq_2f85`` TSR hand template relies on them): the root
 body ``base_mount`` 7 mm above the attachment frame, the palm 0.0938 m above
@@ -32,17 +38,19 @@ import math
 import mujoco
 import numpy as np
 
+from mj_manipulator.world.models.actuation import (
+    Servo,
+    add_fixed_tendon,
+    add_joint_coupling,
+    add_servos,
+)
 from mj_manipulator.world.models.parts import (
     Inertia,
     Joint,
     Link,
     Palette,
-    Servo,
     add_chain,
     add_excludes,
-    add_fixed_tendon,
-    add_joint_coupling,
-    add_servos,
     box,
     capsule,
     cylinder,
@@ -114,10 +122,12 @@ _HOUSING = (
     box((0.0, 0.0, 0.054), (0.0132, 0.042, 0.018), BLACK),
     box((0.0, 0.0, 0.081), (0.012, 0.0355, 0.009), BLACK),
 )
-#: Proximal link (driver frame: z along the link): the inner bar and the folded outer bar.
+#: Proximal link (driver frame: z along the link): the inner (spring) link, and the outer
+#: driver and coupler of the real linkage, fitted around them over the whole stroke.
 _DRIVER = (
     box((0.0, 0.0006, 0.0267), (0.0195, 0.0066, 0.0327), GREY),
-    capsule((0.0, 0.0309, 0.0127), (0.0, 0.0283, 0.0528), 0.0232, GREY),
+    capsule((0.0, 0.0222, -0.0009), (0.0, 0.0397, 0.0214), 0.0167, GREY),
+    capsule((0.0, 0.044, 0.0144), (0.0, 0.0179, 0.0589), 0.0159, GREY),
 )
 _FOLLOWER = (box((0.0, 0.0085, 0.0108), (0.0075, 0.0149, 0.0253), BLACK),)
 _PAD_HALF = (0.011, 0.004, 0.009375)

@@ -16,16 +16,15 @@ from __future__ import annotations
 
 import mujoco
 
+from mj_manipulator.world.models.actuation import Servo, add_servos
 from mj_manipulator.world.models.parts import (
     Inertia,
     Joint,
     Link,
     Palette,
-    Servo,
     add_chain,
     add_excludes,
     add_key,
-    add_servos,
     cylinder,
     new_robot_spec,
     quat_about,

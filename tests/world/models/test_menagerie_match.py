@@ -91,6 +91,9 @@ def test_joints_actuators_inertias_and_keyframes_match(request, robot):
         k = mine.joint(name).id
         assert mine.jnt_type[k] == ref.jnt_type[j], name
         np.testing.assert_allclose(mine.jnt_range[k], ref.jnt_range[j], err_msg=name)
+        assert mine.jnt_actfrclimited[k] == ref.jnt_actfrclimited[j], name
+        np.testing.assert_allclose(mine.jnt_actfrcrange[k], ref.jnt_actfrcrange[j], err_msg=name)
+        assert mine.jnt_stiffness[k] == pytest.approx(ref.jnt_stiffness[j]), name
         for field in ("dof_armature", "dof_damping", "dof_frictionloss"):
             got = getattr(mine, field)[mine.jnt_dofadr[k]]
             assert got == pytest.approx(getattr(ref, field)[ref.jnt_dofadr[j]]), (name, field)

@@ -255,9 +255,9 @@ def coverage(name: str) -> list | None:
     ref_spec = reference(name)
     if ref_spec is None:
         return None
-    ref = collidable_mesh_spec(ref_spec).compile()
-    mine = builtin_model_spec(name).compile()
     group = MENAGERIE[name][2]
+    ref = collidable_mesh_spec(ref_spec, (group,)).compile()
+    mine = builtin_model_spec(name).compile()
     links = [mine.body(b).name for b in range(1, mine.nbody)]
     return [compare_body(ref, mine, link, reference_groups=(group,)) for link in links]
 
@@ -267,7 +267,7 @@ def gripper_coverage() -> list | None:
     ref_spec = reference("robotiq_2f85")
     if ref_spec is None:
         return None
-    ref = collidable_mesh_spec(ref_spec).compile()
+    ref = collidable_mesh_spec(ref_spec, (3,)).compile()
     mine = builtin_model_spec("robotiq_2f85").compile()
     d_ref, d_mine = mujoco.MjData(ref), mujoco.MjData(mine)
     real = ("driver", "coupler", "spring_link", "follower")

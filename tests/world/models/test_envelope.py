@@ -68,6 +68,8 @@ def test_hull_planes_need_a_collidable_mesh_and_enclose_the_vertices():
     spec = _reference()
     with pytest.raises(ValueError, match="no compiled hull"):
         mesh_hull_planes(spec.compile(), 0)
+    with pytest.raises(ValueError, match="no compiled hull"):  # only group 3 made collidable
+        mesh_hull_planes(collidable_mesh_spec(spec, (3,)).compile(), 0)
     model = collidable_mesh_spec(spec).compile()
     normals, offsets = mesh_hull_planes(model, 0)
     verts = mesh_vertices(model, 0)

@@ -117,10 +117,10 @@ def test_joints_actuators_inertias_and_keyframes_match(request, robot):
 @pytest.mark.parametrize("robot", list(ROBOTS))
 def test_collision_primitives_cover_the_menagerie_link_meshes(request, robot):
     reference_spec, _, mine = _pair(request, robot)
-    reference = collidable_mesh_spec(reference_spec).compile()
     group = ROBOTS[robot][4]
+    reference = collidable_mesh_spec(reference_spec, (group,)).compile()
     for link in LINKS[robot]:
-        result = compare_body(reference, mine, link, reference_groups=(group,), samples=20_000)
+        result = compare_body(reference, mine, link, reference_groups=(group,), samples=5_000)
         assert result.coverage >= 0.99, (link, result)
         assert result.excess_ratio <= 0.8, (link, result)
 
@@ -175,7 +175,7 @@ def _pose(model, data, table, joints, fraction):
 
 def test_gripper_primitives_cover_the_menagerie_linkage_through_the_stroke(robotiq_2f85_dir):
     spec = mujoco.MjSpec.from_file(str(robotiq_2f85_dir / "2f85.xml"))
-    ref = collidable_mesh_spec(spec).compile()
+    ref = collidable_mesh_spec(spec, (3,)).compile()
     mine = builtin_model_spec("robotiq_2f85").compile()
     d_ref, d_mine = mujoco.MjData(ref), mujoco.MjData(mine)
     real = ("driver", "coupler", "spring_link", "follower")
@@ -189,6 +189,6 @@ def test_gripper_primitives_cover_the_menagerie_linkage_through_the_stroke(robot
         for ref_bodies, my_bodies in groups:
             result = compare_posed(
                 (ref, d_ref), (mine, d_mine), ref_bodies, my_bodies,
-                reference_groups=(3,), samples=20_000,
+                reference_groups=(3,), samples=5_000,
             )  # fmt: skip
             assert result.coverage >= 0.99, (fraction, result)

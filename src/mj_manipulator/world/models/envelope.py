@@ -58,11 +58,11 @@ class LinkEnvelope:
         return self.excess_volume / self.reference_volume if self.reference_volume else 0.0
 
 
-def collidable_mesh_spec(spec: mujoco.MjSpec) -> mujoco.MjSpec:
-    """A copy of ``spec`` whose mesh geoms all collide, so the compiler builds every hull."""
+def collidable_mesh_spec(spec: mujoco.MjSpec, groups: Sequence[int] | None = None) -> mujoco.MjSpec:
+    """A copy of ``spec`` whose mesh geoms (in ``groups``) collide, so their hulls get built."""
     out = spec.copy()
     for geom in out.geoms:
-        if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH and (groups is None or geom.group in groups):
             geom.contype = 1
             geom.conaffinity = 1
     return out

@@ -6,10 +6,12 @@ import importlib
 from typing import Any
 
 #: CLI name -> (display name, setup module, builder function). Add your own with
-#: :func:`register_robot`; the builder is called as ``builder(scenario, seed=seed)``.
+#: :func:`register_robot`; the builder is called as ``builder(scenario, seed=seed)``, plus
+#: ``model=`` (``"auto"``, ``"menagerie"`` or ``"builtin"``) when one is asked for.
 ROBOTS: dict[str, tuple[str, str, str]] = {
     "franka": ("Franka", "mj_manipulator.demos.franka_setup", "build_franka_robot"),
     "iiwa14": ("iiwa14", "mj_manipulator.demos.iiwa14_setup", "build_iiwa14_robot"),
+    "ur5e": ("UR5e", "mj_manipulator.demos.ur5e_setup", "build_ur5e_robot"),
 }
 
 
@@ -25,9 +27,18 @@ def robot_names() -> list[str]:
     return sorted(ROBOTS)
 
 
-def build_robot(name: str, scenario: Any = None, *, seed: int | None = None) -> Any:
-    """Build a bundled robot by CLI name, with object pools sized for ``scenario``."""
+def build_robot(
+    name: str, scenario: Any = None, *, seed: int | None = None, model: str | None = None
+) -> Any:
+    """Build a bundled robot by CLI name, with object pools sized for ``scenario``.
+
+    ``model`` (``"auto"``, ``"menagerie"``, ``"builtin"``) picks where the robot model comes
+    from; None leaves it to the builder (the bundled ones default to ``"auto"``).
+    """
     if name not in ROBOTS:
         raise ValueError(f"unknown robot {name!r}; robots: {', '.join(robot_names())}")
     _, module, builder = ROBOTS[name]
-    return getattr(importlib.import_module(module), builder)(scenario, seed=seed)
+    build = getattr(importlib.import_module(module), builder)
+    if model is None:
+        return build(scenario, seed=seed)
+    return build(scenario, seed=seed, model=model)

@@ -1,7 +1,9 @@
 """Franka Emika Panda with its own hand, in front of a worktop: the template for your own arm.
 
 Six steps, each commented below. Copy this file into your own package to bring a new arm:
-swap the Franka factory, gripper and home pose for yours and keep everything else.
+swap the Franka factory, gripper and home pose for yours and keep everything else. The model
+comes from the MuJoCo Menagerie or is the built-in one (``model=``, see
+:mod:`mj_manipulator.world.model_source`); every later step is the same for both.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from mj_manipulator.demos.setup_common import (
 from mj_manipulator.grippers.base import stiffen_finger_contacts
 from mj_manipulator.grippers.franka import FrankaGripper
 from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.menagerie import menagerie_scene
+from mj_manipulator.world.model_source import model_spec
 
 logger = logging.getLogger(__name__)
 
@@ -46,11 +48,21 @@ class FrankaRobot(TabletopRobot):
     """The bundled Franka: one arm named ``"franka"`` with a FrankaGripper."""
 
 
-def build_franka_robot(scenario: Any = None, *, seed: int | None = None) -> FrankaRobot:
-    """Build the Franka tabletop robot; pools are sized for ``scenario`` (name, path or spec)."""
-    # 1. Load the model: Menagerie scene, grasp site at the palm, gravity compensation on the
+#: Model folder of the bundled Franka (Menagerie and built-in name).
+FRANKA_MODEL = "franka_emika_panda"
+
+
+def build_franka_robot(
+    scenario: Any = None, *, seed: int | None = None, model: str = "auto"
+) -> FrankaRobot:
+    """Build the Franka tabletop robot; pools are sized for ``scenario`` (name, path or spec).
+
+    ``model`` is ``"auto"`` (the Menagerie when available, else built-in), ``"menagerie"``
+    or ``"builtin"``.
+    """
+    # 1. Load the model: the scene, grasp site at the palm, gravity compensation on the
     #    arm so the position servos do not fight gravity, and the hand's contact fixes.
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
+    spec = model_spec(FRANKA_MODEL, model)
     add_franka_ee_site(spec)
     add_franka_gravcomp(spec)
     add_franka_finger_exclude(spec)

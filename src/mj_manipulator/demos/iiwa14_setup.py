@@ -1,8 +1,9 @@
-"""KUKA LBR iiwa 14 with a Menagerie Robotiq 2F-85 attached: the template for a bare arm.
+"""KUKA LBR iiwa 14 with a Robotiq 2F-85 attached: the template for a bare arm.
 
-The same six steps as ``franka_setup.py``, plus attaching a gripper from another MJCF file
-with ``MjSpec.attach`` (``grippers.robotiq.attach_robotiq_2f85`` does it and copies the
-gripper's contact options, which ``attach`` does not merge).
+The same six steps as ``franka_setup.py``, plus attaching a gripper from another model with
+``MjSpec.attach`` (``grippers.robotiq.attach_robotiq_2f85`` does it and copies the gripper's
+contact options, which ``attach`` does not merge). Arm and gripper come from one source:
+the MuJoCo Menagerie or the built-in models (``model=``), chosen once for both.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from mj_manipulator.grippers.robotiq import (
     fix_robotiq_grip_force,
 )
 from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.menagerie import menagerie_scene
+from mj_manipulator.world.model_source import model_spec, resolve_model_source
 
 logger = logging.getLogger(__name__)
 
@@ -38,19 +39,28 @@ IIWA14_WORKTOP_SIZE = (0.40, 0.60)
 IIWA14_TABLETOP_HOME = np.array([0.0, 0.45, 0.0, -1.55, 0.0, 1.15, 0.0])
 #: Prefix under which the gripper is attached.
 GRIPPER_PREFIX = "gripper/"
+#: Model folders of the arm and the gripper (Menagerie and built-in names).
+IIWA14_MODELS = ("kuka_iiwa_14", "robotiq_2f85")
 
 
 class Iiwa14Robot(TabletopRobot):
     """The bundled iiwa 14: one arm named ``"iiwa14"`` with a RobotiqGripper."""
 
 
-def build_iiwa14_robot(scenario: Any = None, *, seed: int | None = None) -> Iiwa14Robot:
-    """Build the iiwa 14 + 2F-85 tabletop robot; pools are sized for ``scenario``."""
-    # 1. Load the model and inject gravity compensation on the arm.
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("kuka_iiwa_14")))
+def build_iiwa14_robot(
+    scenario: Any = None, *, seed: int | None = None, model: str = "auto"
+) -> Iiwa14Robot:
+    """Build the iiwa 14 + 2F-85 tabletop robot; pools are sized for ``scenario``.
+
+    ``model`` is ``"auto"`` (the Menagerie when available, else built-in), ``"menagerie"``
+    or ``"builtin"``.
+    """
+    # 1. Load the model (arm and gripper from the same source) and inject gravity compensation.
+    source = resolve_model_source(IIWA14_MODELS, model)
+    spec = model_spec(IIWA14_MODELS[0], source)
 
     # 1b. Attach the gripper at the flange site; its palm-frame grasp site becomes the EE site.
-    ee_site = attach_robotiq_2f85(spec, "attachment_site", prefix=GRIPPER_PREFIX)
+    ee_site = attach_robotiq_2f85(spec, "attachment_site", prefix=GRIPPER_PREFIX, model=source)
     add_iiwa14_gravcomp(spec)
 
     # 2. Add a worktop surface so the scenario system knows where to scatter objects.

@@ -32,6 +32,10 @@ from mj_manipulator.grippers._robotiq_2f85_trajectory import (
     ROBOTIQ_2F85_TRAJECTORY_JOINTS,
 )
 from mj_manipulator.grippers.base import ParallelGripper
+from mj_manipulator.world.models.robotiq_2f85 import (
+    BUILTIN_2F85_TRAJECTORY,
+    BUILTIN_2F85_TRAJECTORY_JOINTS,
+)
 
 #: Name of the root body of the Menagerie 2F-85 model.
 ROBOTIQ_2F85_MOUNT_BODY = "base_mount"
@@ -87,11 +91,37 @@ ROBOTIQ_CTRL_CLOSED = 255.0
 ROBOTIQ_GRASP_SITE = "grasp_site"
 
 
+def robotiq_2f85_linkage(
+    model: mujoco.MjModel, prefix: str = "gripper/"
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """(kinematic joint table, its joints) of the 2F-85 in ``model``: Menagerie or built-in.
+
+    The Menagerie linkage has coupler and spring-link joints; the built-in 2F-85-class
+    gripper (:mod:`mj_manipulator.world.models.robotiq_2f85`) only its drivers and followers,
+    whose names the Menagerie shares, so the Menagerie table is tried first.
+    """
+    candidates = (
+        (ROBOTIQ_2F85_TRAJECTORY, ROBOTIQ_2F85_TRAJECTORY_JOINTS),
+        (BUILTIN_2F85_TRAJECTORY, BUILTIN_2F85_TRAJECTORY_JOINTS),
+    )
+    for table, joints in candidates:
+        if all(
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, prefix + j) >= 0 for j in joints
+        ):
+            return table, tuple(joints)
+    raise ValueError(
+        f"prefix: no 2F-85 linkage joints under {prefix!r} "
+        f"(looked for {prefix}{ROBOTIQ_2F85_TRAJECTORY_JOINTS[0]} and the rest)"
+    )
+
+
 class RobotiqGripper(ParallelGripper):
     """Robotiq 2F-85 (or a 2F-family variant) attached with ``spec.attach(..., prefix=...)``.
 
     Physics mode drives ``fingers_actuator``; kinematic mode replays the linkage joint table
-    recorded from physics by ``scripts/record_gripper_trajectory.py``.
+    recorded from physics by ``scripts/record_gripper_trajectory.py``. Without ``trajectory``
+    the table matching the model is used (:func:`robotiq_2f85_linkage`: the Menagerie 2F-85's
+    or the built-in one's).
     """
 
     def __init__(
@@ -101,10 +131,15 @@ class RobotiqGripper(ParallelGripper):
         *,
         prefix: str = "gripper/",
         arm_name: str | None = None,
-        trajectory: np.ndarray = ROBOTIQ_2F85_TRAJECTORY,
-        trajectory_joints: Sequence[str] = ROBOTIQ_2F85_TRAJECTORY_JOINTS,
+        trajectory: np.ndarray | None = None,
+        trajectory_joints: Sequence[str] | None = None,
         hand_type_override: str | None = None,
     ) -> None:
+        if trajectory is None:
+            trajectory, detected = robotiq_2f85_linkage(model, prefix)
+            trajectory_joints = detected if trajectory_joints is None else trajectory_joints
+        elif trajectory_joints is None:
+            trajectory_joints = ROBOTIQ_2F85_TRAJECTORY_JOINTS
         super().__init__(
             model,
             data,
@@ -171,25 +206,41 @@ def add_robotiq_pad_friction(
     return count
 
 
+#: Bodies of the two fingers that must not collide with each other, (left, right) pairs.
+ROBOTIQ_2F85_FINGER_PAIRS = (
+    ("left_pad", "right_pad"),
+    ("left_follower", "right_follower"),
+    ("left_driver", "right_driver"),
+)
+
+
 def add_robotiq_finger_exclude(spec: mujoco.MjSpec, prefix: str = "") -> None:
     """Exclude contacts between the two finger linkages (they touch on an empty close)."""
-    for a, b in (("left_pad", "right_pad"), ("left_follower", "right_follower")):
+    for a, b in ROBOTIQ_2F85_FINGER_PAIRS:
         exclude = spec.add_exclude()
         exclude.bodyname1 = f"{prefix}{a}"
         exclude.bodyname2 = f"{prefix}{b}"
 
 
-def load_robotiq_2f85_spec(*, site_name: str = ROBOTIQ_GRASP_SITE) -> mujoco.MjSpec:
-    """The Menagerie 2F-85 spec with a TSR-convention grasp site at the palm, frictional pads."""
-    from mj_manipulator.world.menagerie import menagerie_file
+def load_robotiq_2f85_spec(
+    *, site_name: str = ROBOTIQ_GRASP_SITE, model: str = "auto"
+) -> mujoco.MjSpec:
+    """The 2F-85 spec with a TSR-convention grasp site at the palm and frictional pads.
 
-    spec = mujoco.MjSpec.from_file(str(menagerie_file("robotiq_2f85", "2f85.xml")))
+    ``model`` picks the Menagerie 2F-85 or the built-in 2F-85-class gripper (see
+    :mod:`mj_manipulator.world.model_source`); both get the same site and pad friction.
+    """
+    from mj_manipulator.world.model_source import model_spec
+
+    spec = model_spec("robotiq_2f85", model, entry="2f85")
     # base_mount opens the fingers along x; the palm frame wants y: rotate -90 deg about z.
-    spec_body(spec, ROBOTIQ_2F85_MOUNT_BODY).add_site(
-        name=site_name,
-        pos=[0.0, 0.0, ROBOTIQ_2F85_PALM_OFFSET_FROM_MOUNT],
-        quat=[np.sqrt(0.5), 0.0, 0.0, -np.sqrt(0.5)],
-    )
+    pos = [0.0, 0.0, ROBOTIQ_2F85_PALM_OFFSET_FROM_MOUNT]
+    quat = [np.sqrt(0.5), 0.0, 0.0, -np.sqrt(0.5)]
+    site = spec.site(ROBOTIQ_GRASP_SITE)  # the built-in gripper brings its own
+    if site is None:
+        spec_body(spec, ROBOTIQ_2F85_MOUNT_BODY).add_site(name=site_name, pos=pos, quat=quat)
+    else:
+        site.name, site.pos, site.quat = site_name, pos, quat
     add_robotiq_pad_friction(spec)
     return spec
 
@@ -200,19 +251,21 @@ def attach_robotiq_2f85(
     *,
     prefix: str = "gripper/",
     site_name: str = ROBOTIQ_GRASP_SITE,
+    model: str = "auto",
 ) -> str:
-    """Attach the Menagerie 2F-85 to ``flange_site`` of ``arm_spec``; returns the grasp site name.
+    """Attach a 2F-85 to ``flange_site`` of ``arm_spec``; returns the grasp site name.
 
-    Copies the gripper's contact options (elliptic cone, impratio) into the arm spec, since
+    ``model`` picks the Menagerie 2F-85 or the built-in one (use the arm's source). Copies
+    the gripper's contact options (elliptic cone, impratio) into the arm spec, since
     ``spec.attach`` does not merge ``<option>``, and excludes finger self-contact.
     """
     site = arm_spec.site(flange_site)
     if site is None:
         raise ValueError(f"flange_site: no site named {flange_site!r} in the arm spec")
-    gripper = load_robotiq_2f85_spec(site_name=site_name)
+    gripper = load_robotiq_2f85_spec(site_name=site_name, model=model)
     arm_spec.option.cone = gripper.option.cone
     arm_spec.option.impratio = max(arm_spec.option.impratio, gripper.option.impratio)
     arm_spec.attach(gripper, prefix=prefix, site=site)
     add_robotiq_finger_exclude(arm_spec, prefix)
-    _logger.debug("attached Robotiq 2F-85 at %s with prefix %r", flange_site, prefix)
+    _logger.debug("attached a 2F-85 at %s with prefix %r", flange_site, prefix)
     return f"{prefix}{site_name}"

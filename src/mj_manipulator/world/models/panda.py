@@ -35,6 +35,7 @@ from mj_manipulator.world.models.parts import (
     Palette,
     Shape,
     add_chain,
+    add_excludes,
     add_key,
     box,
     capsule,
@@ -234,4 +235,20 @@ def panda_spec() -> mujoco.MjSpec:
     add_joint_coupling(spec, "finger_joint1", "finger_joint2", 1.0)
     add_servos(spec, SERVOS)
     add_key(spec, "home", PANDA_HOME, (*PANDA_HOME[:7], PANDA_HOME_GRIPPER_CTRL))
+    return spec
+
+
+def panda_hand_spec() -> mujoco.MjSpec:
+    """The hand and fingers alone, like the Menagerie ``hand.xml``: root ``hand`` on the world."""
+    spec = new_robot_spec("panda hand")
+    hand, left, right = LINKS[-3:]
+    # hand.xml turns the hand half a turn about z (the arm's flange does the same at 45°)
+    add_chain(spec, spec.worldbody, [replace(hand, pos=(0.0, 0.0, 0.0), quat=(0.0, 0.0, 0.0, 1.0))],
+              PANDA_PALETTE)  # fmt: skip
+    add_chain(spec, spec.worldbody, [left, right], PANDA_PALETTE)
+    add_fixed_tendon(spec, "split", [("finger_joint1", 0.5), ("finger_joint2", 0.5)])
+    add_joint_coupling(spec, "finger_joint1", "finger_joint2", 1.0)
+    add_servos(spec, SERVOS[-1:])
+    # the hand is welded to the world, which disables the parent-child contact filter
+    add_excludes(spec, [("hand", "left_finger"), ("hand", "right_finger")])
     return spec

@@ -5,8 +5,12 @@
     uv run python scripts/validate_gripper.py --gripper franka --move-site 0.002  # try a fix
 
 Prints one report per gripper (see ``mj_manipulator.apps.gripper_validation``) ending in
-``RESULT: PASS ✓ — …`` or ``RESULT: FAIL ✗ — …``. Exit code: 0 when every gripper passes,
-1 when one fails (or its model cannot be loaded), 2 for bad arguments.
+``RESULT: PASS ✓ — …`` or ``RESULT: FAIL ✗ — …``. The registry holds the Menagerie grippers
+(``franka``, ``robotiq_2f85``) and the built-in ones (``franka_builtin``,
+``robotiq_2f85_builtin``). Exit code: 0 when every gripper passes, 1 when one fails (or the
+model of the ``--gripper`` asked for cannot be loaded), 2 for bad arguments. ``--all`` reports
+a Menagerie gripper whose model is unavailable here as not validated instead of failing, as
+long as it validated at least one gripper.
 
 To check a new gripper, add a ``GripperSetup`` (spec loader, mount body, grasp-site pose, hand
 type, pad bodies, open joint positions) to the registry in
@@ -109,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
 
     names = known if args.all else [args.gripper]
     code = EXIT_PASS
+    validated = 0
     for k, name in enumerate(names):
         if k:
             print()
@@ -121,14 +126,21 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_USAGE
         except MenagerieNotFoundError as exc:
             print(f"Gripper {name!r}: model unavailable: {exc}")
-            print(f"RESULT: FAIL ✗ — could not load the model of {name!r}")
-            code = EXIT_FAIL
+            if args.all:
+                print(f"RESULT: NOT VALIDATED — the model of {name!r} is not available here")
+            else:
+                print(f"RESULT: FAIL ✗ — could not load the model of {name!r}")
+                code = EXIT_FAIL
             continue
+        validated += 1
         if trial_setup(name, args) != get_gripper_setup(name):
             print(f"(trial change: {trial_description(args)})")
         print(report.to_text())
         if not report.passed:
             code = EXIT_FAIL
+    if args.all and validated == 0:
+        print("error: no gripper model could be loaded", file=sys.stderr)
+        code = EXIT_FAIL
     return code
 
 

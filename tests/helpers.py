@@ -2,8 +2,57 @@
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
+
+from mj_manipulator.world.menagerie import menagerie_available
+from mj_manipulator.world.model_source import model_spec
+from mj_manipulator.world.models import builtin_model_names
+
+
+@functools.cache
+def menagerie_has(*names: str) -> bool:
+    """Whether every named Menagerie model is available (checked once per process)."""
+    return all(menagerie_available(name) for name in names)
+
+
+#: Sources every robot test runs on here: built-in always, the Menagerie when it is available.
+MODEL_SOURCES = ("builtin", "menagerie") if menagerie_has(*builtin_model_names()) else ("builtin",)
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """One robot model (a Menagerie folder name) from one source, as the tests load it."""
+
+    name: str
+    source: str  # "builtin" or "menagerie"
+
+    @property
+    def is_builtin(self) -> bool:
+        """True for the built-in model."""
+        return self.source == "builtin"
+
+    def spec(self, entry: str | None = None) -> mujoco.MjSpec:
+        """A fresh spec of an entry point: the scene by default, or e.g. ``"panda"``."""
+        return model_spec(self.name, self.source, entry=entry)
+
+    def model(self, entry: str | None = None) -> mujoco.MjModel:
+        """The compiled entry point, shared by every caller: read it, never change it."""
+        return _compiled(self.name, self.source, entry)
+
+    def env(self, entry: str | None = None):
+        """A fresh Environment of the entry point (the scene by default)."""
+        from mj_manipulator.world.environment import Environment
+
+        return Environment(self.spec(entry))
+
+
+@functools.cache
+def _compiled(name: str, source: str, entry: str | None) -> mujoco.MjModel:
+    return model_spec(name, source, entry=entry).compile()
 
 
 def reach(env, site_pos, q0=None) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 import io
 import json
+import os
 import re
 import subprocess
 import sys
@@ -23,7 +24,7 @@ def test_list_scenarios(capsys):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--robot", "ur10"], "unknown robot 'ur10'; robots: franka, iiwa14"),
+        (["--robot", "ur10"], "unknown robot 'ur10'; robots: franka, iiwa14, ur5e"),
         (["--scenario", "nope"], "unknown scenario 'nope'; scenarios: recycling"),
         (["--run", "sort_all"], "--run needs --scenario"),
         (["--scenario", "recycling", "--report", "x.json"], "--report needs --run"),
@@ -35,7 +36,7 @@ def test_bad_arguments_explain_what_exists(argv, message, capsys):
     assert message in capsys.readouterr().err
 
 
-def test_unknown_function_lists_the_functions(capsys, panda_dir):
+def test_unknown_function_lists_the_functions(capsys):
     assert main(["--scenario", "recycling", "--run", "sort_everything"]) == 2
     err = capsys.readouterr().err
     assert "no function 'sort_everything'" in err and "sort_all" in err
@@ -60,10 +61,61 @@ def test_parser_flags():
         ]
     )
     assert (args.robot, args.kinematic, args.seed, args.report) == ("iiwa14", True, 4, "r.json")
-    assert robot_names() == ["franka", "iiwa14"]
+    assert args.model == "auto"
+    assert make_parser().parse_args(["--model", "builtin"]).model == "builtin"
+    with pytest.raises(SystemExit):
+        make_parser().parse_args(["--model", "meshes"])
+    assert robot_names() == ["franka", "iiwa14", "ur5e"]
 
 
-def test_headless_run_writes_a_json_report(tmp_path, panda_dir):
+def _offline_env(tmp_path) -> dict[str, str]:
+    """No MENAGERIE_ROOT, an empty mujoco-menagerie cache, an unreachable download host."""
+    env = {k: v for k, v in os.environ.items() if k != "MENAGERIE_ROOT"}
+    env["MENAGERIE_CACHE_DIR"] = str(tmp_path / "cache")
+    env["MENAGERIE_BASE_URL"] = "http://127.0.0.1:9/assets"
+    return env
+
+
+def test_model_menagerie_without_the_menagerie_is_a_clear_error(tmp_path):
+    argv = ["--scenario", PAIR, "--run", "sort_all", "--model", "menagerie"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "mj_manipulator", *argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_offline_env(tmp_path),
+    )
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "Set MENAGERIE_ROOT to a local MuJoCo Menagerie checkout" in proc.stderr
+    assert str(tmp_path) not in proc.stderr  # no machine paths in the message
+
+
+def test_build_robot_passes_the_model_choice(monkeypatch):
+    from mj_manipulator.apps import robots
+
+    calls = []
+
+    def with_model(scenario, *, seed=None, model="auto"):
+        calls.append(model)
+
+    def without_model(scenario, *, seed=None):
+        calls.append("none")
+
+    module = type(sys)("fake_setups")
+    module.with_model, module.without_model = with_model, without_model
+    monkeypatch.setitem(sys.modules, "fake_setups", module)
+    monkeypatch.setitem(robots.ROBOTS, "a", ("A", "fake_setups", "with_model"))
+    monkeypatch.setitem(robots.ROBOTS, "b", ("B", "fake_setups", "without_model"))
+    robots.build_robot("a", None, model="builtin")
+    robots.build_robot("a", None)
+    robots.build_robot("b", None, model="auto")  # a builder without model= still works
+    assert calls == ["builtin", "auto", "none"]
+    with pytest.raises(ValueError, match="takes no model"):
+        robots.build_robot("b", None, model="menagerie")
+
+
+def test_headless_run_writes_a_json_report(tmp_path):
+    """Run without the Menagerie: ``auto`` falls back to the built-in models and says so."""
     report = tmp_path / "run.json"
     proc = subprocess.run(
         [
@@ -83,8 +135,11 @@ def test_headless_run_writes_a_json_report(tmp_path, panda_dir):
         capture_output=True,
         text=True,
         timeout=300,
+        env=_offline_env(tmp_path),
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
+    warnings = [line for line in proc.stderr.splitlines() if "robot models:" in line]
+    assert len(warnings) == 1 and "built-in (franka_emika_panda)" in warnings[0], proc.stderr
     assert "verified in place: 2/2" in proc.stdout
     assert "wall time" in proc.stdout and "simulated time" in proc.stdout
     data = json.loads(report.read_text())
@@ -105,8 +160,9 @@ def test_a_broken_scenario_file_is_an_error_not_a_crash(tmp_path, capsys):
     assert "broken.py" in err and "boom" in err
 
 
-def test_headless_run_prints_a_line_per_placed_object(capsys, panda_dir):
+def test_headless_run_prints_a_line_per_placed_object(capsys):
     argv = ["--scenario", PAIR, "--run", "sort_all", "--kinematic", "--seed", "7"]
+    argv += ["--model", "builtin"]
     assert main(argv) == 0
     out = capsys.readouterr().out
     lines = [line for line in out.splitlines() if line.startswith("placed ")]

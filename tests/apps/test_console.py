@@ -25,7 +25,7 @@ exit()
 """
 
 
-def test_console_session_end_to_end(panda_dir):
+def test_console_session_end_to_end():
     env = dict(os.environ)
     proc = subprocess.run(
         [
@@ -37,6 +37,8 @@ def test_console_session_end_to_end(panda_dir):
             "--kinematic",
             "--seed",
             "2",
+            "--model",
+            "builtin",
         ],
         input=SCRIPT,
         capture_output=True,
@@ -55,12 +57,12 @@ def test_console_session_end_to_end(panda_dir):
     assert "RELEASED None" in out
 
 
-def test_namespace_has_the_documented_names(panda_dir):
+def test_namespace_has_the_documented_names():
     from mj_manipulator.demos.franka_setup import build_franka_robot
     from mj_manipulator.scenarios import load_scenario
 
     scenario = load_scenario("recycling")
-    robot = build_franka_robot(scenario, seed=0)
+    robot = build_franka_robot(scenario, seed=0, model="builtin")
     with robot.session(physics=False) as ctx:
         ns = build_namespace(robot, ctx, scenario)
         for name in (

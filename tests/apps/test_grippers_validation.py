@@ -1,5 +1,6 @@
-"""Gripper validation: geometry measured from the bare Menagerie grippers, the seeded grasp sweep,
-the diagnoses for wrong setups, and the two scripts (exit codes, viewer smoke test)."""
+"""Gripper validation: geometry measured from the bare grippers (built-in, and Menagerie when
+available), the seeded grasp sweep, the diagnoses for wrong setups, and the two scripts (exit
+codes, viewer smoke test)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import menagerie_has
 from mj_manipulator.apps.gripper_validation import (
     BareGripperScene,
     geom_support,
@@ -33,43 +35,34 @@ from mj_manipulator.tsr.hands import get_hand
 from mj_manipulator.world.objects import ObjectType
 
 SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
-GRIPPER_DIRS = {"franka": "panda_dir", "robotiq_2f85": "robotiq_2f85_dir"}
+#: The built-in grippers, always validated, and the Menagerie ones (with the models they need).
+BUILTIN_GRIPPERS = ("franka_builtin", "robotiq_2f85_builtin")
+MENAGERIE_GRIPPERS = {"franka": "franka_emika_panda", "robotiq_2f85": "robotiq_2f85"}
+#: Every registered gripper whose model is available here.
+GRIPPERS = (*BUILTIN_GRIPPERS, *(g for g, m in MENAGERIE_GRIPPERS.items() if menagerie_has(m)))
+ALL_GRIPPERS = "franka, franka_builtin, robotiq_2f85, robotiq_2f85_builtin"
 PROBE = ObjectType(name="probe", category="graspable", shape="sphere", size=(0.0005,), mass=0.001)
 
 
-@pytest.fixture(params=sorted(GRIPPER_DIRS))
+@pytest.fixture(params=sorted(GRIPPERS))
 def gripper(request):
-    """Name of a registered gripper whose Menagerie model is available (else skip)."""
-    request.getfixturevalue(GRIPPER_DIRS[request.param])
+    """Name of a registered gripper whose model is available here."""
     return request.param
 
 
 @pytest.fixture(scope="module")
 def shipped_reports():
-    """Full default validation (50 samples per template, seed 0) of both shipped grippers."""
-    reports = {}
-    for name in GRIPPER_DIRS:
-        try:
-            reports[name] = validate_gripper(name)
-        except FileNotFoundError as exc:  # MenagerieNotFoundError
-            reports[name] = exc
-    return reports
+    """Full default validation (50 samples per template, seed 0) of every available gripper."""
+    return {name: validate_gripper(name) for name in GRIPPERS}
 
 
-def report_for(shipped_reports, name):
-    report = shipped_reports[name]
-    if isinstance(report, Exception):
-        pytest.skip(f"model of {name} unavailable: {report}")
-    return report
-
-
-def run_script(*args: str) -> subprocess.CompletedProcess:
+def run_script(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, *args],
         capture_output=True,
         text=True,
         timeout=120,
-        env=dict(os.environ),
+        env=dict(os.environ) if env is None else env,
         cwd=SCRIPTS.parent,
     )
 
@@ -77,17 +70,19 @@ def run_script(*args: str) -> subprocess.CompletedProcess:
 # ---------------------------------------------------------------------------------- registry
 
 
-def test_registry_knows_both_shipped_grippers():
-    assert {"franka", "robotiq_2f85"} <= set(gripper_setups())
-    setup = get_gripper_setup("robotiq_2f85")
-    assert setup.hand_type == "robotiq_2f85"
-    assert setup.mount_body == robotiq.ROBOTIQ_2F85_MOUNT_BODY
-    assert setup.grasp_site_pos[2] == robotiq.ROBOTIQ_2F85_PALM_OFFSET_FROM_MOUNT
-    assert get_gripper_setup(setup) is setup
+def test_registry_knows_the_shipped_grippers():
+    assert {*BUILTIN_GRIPPERS, *MENAGERIE_GRIPPERS} <= set(gripper_setups())
+    for name in ("robotiq_2f85", "robotiq_2f85_builtin"):
+        setup = get_gripper_setup(name)
+        assert setup.hand_type == "robotiq_2f85"  # the built-in one fits the same template
+        assert setup.mount_body == robotiq.ROBOTIQ_2F85_MOUNT_BODY
+        assert setup.grasp_site_pos[2] == robotiq.ROBOTIQ_2F85_PALM_OFFSET_FROM_MOUNT
+        assert get_gripper_setup(setup) is setup
+    assert get_gripper_setup("franka_builtin").hand_type == "franka"
 
 
 def test_unknown_gripper_lists_the_known_ones():
-    with pytest.raises(ValueError, match="known grippers: franka, robotiq_2f85"):
+    with pytest.raises(ValueError, match=f"known grippers: {ALL_GRIPPERS}"):
         get_gripper_setup("schunk")
     with pytest.raises(TypeError, match="name"):
         get_gripper_setup(3)
@@ -237,14 +232,25 @@ def test_contacts_grow_with_the_push_into_the_can(gripper):
     assert depths[2] == pytest.approx(0.003, abs=3e-4)
 
 
-def test_scene_rejects_a_wrong_mount_and_a_missing_joint(panda_dir):
-    base = get_gripper_setup("franka")
+def test_scene_rejects_a_wrong_mount_and_a_missing_joint():
+    base = get_gripper_setup("franka_builtin")
     with pytest.raises(ValueError, match="mount_body"):
         BareGripperScene(dataclasses.replace(base, mount_body="palm"))
     with pytest.raises(ValueError, match="open_qpos"):
         BareGripperScene(dataclasses.replace(base, open_qpos={"finger_joint9": 0.04}))
     with pytest.raises(ValueError, match="left_pad_body"):
         BareGripperScene(dataclasses.replace(base, left_pad_body="thumb"))
+    with pytest.raises(ValueError, match="no collision geoms"):
+        BareGripperScene(dataclasses.replace(base, left_pad_geoms=("left_finger_pad9",)))
+
+
+def test_builtin_franka_pads_are_the_fingertip_boxes():
+    scene = BareGripperScene("franka_builtin")
+    names = [scene.geom_label(int(g)) for g in scene.left_pad_geoms]
+    assert names == [f"left_finger_pad{k}" for k in range(1, 6)]
+    g = measure_gripper_geometry(scene)
+    assert g.finger_length == pytest.approx(franka.FRANKA_FINGER_LENGTH, abs=2e-4)
+    assert g.max_aperture == pytest.approx(2 * franka.FRANKA_FINGER_TRAVEL, abs=1e-6)
 
 
 # ---------------------------------------------------------------------------------- sweep
@@ -275,9 +281,9 @@ def test_samples_depend_only_on_seed_object_and_template():
     assert not np.allclose(a, sample_template_poses(template, "can", 1, 10, seed=3))
 
 
-@pytest.mark.parametrize("name", sorted(GRIPPER_DIRS))
+@pytest.mark.parametrize("name", sorted(GRIPPERS))
 def test_shipped_grippers_pass(shipped_reports, name):
-    report = report_for(shipped_reports, name)
+    report = shipped_reports[name]
     assert report.passed, report.to_text()
     assert report.total_collisions == 0
     assert report.total_samples == 50 * len(report.sweeps)
@@ -290,9 +296,9 @@ def test_shipped_grippers_pass(shipped_reports, name):
     assert "FINGER_LENGTH within 1 mm" in last and "MAX_APERTURE within 1 mm" in last
 
 
-def test_same_seed_same_report_and_subsets_agree(shipped_reports, panda_dir):
-    full = report_for(shipped_reports, "franka")
-    again = validate_gripper("franka", objects=["can", "sugar_box"])
+def test_same_seed_same_report_and_subsets_agree(shipped_reports):
+    full = shipped_reports["franka_builtin"]
+    again = validate_gripper("franka_builtin", objects=["can", "sugar_box"])
     assert again.sweeps == tuple(s for s in full.sweeps if s.object_name in ("can", "sugar_box"))
     assert again.geometry == full.geometry
 
@@ -343,8 +349,8 @@ def test_wrong_finger_length_names_the_measured_value(gripper):
     assert report.check("MAX_APERTURE").passed
 
 
-def test_wrong_max_aperture_names_the_measured_gap(panda_dir):
-    setup = get_gripper_setup("franka").with_hand_overrides(max_aperture=0.085)
+def test_wrong_max_aperture_names_the_measured_gap():
+    setup = get_gripper_setup("franka_builtin").with_hand_overrides(max_aperture=0.085)
     report = validate_gripper(setup, samples=5, objects=["can"])
     aperture = report.check("MAX_APERTURE")
     assert not aperture.passed and "set MAX_APERTURE = 0.0800" in aperture.message
@@ -366,8 +372,8 @@ def test_site_turned_90_degrees_is_diagnosed(gripper):
     assert report.total_collisions > 0  # the fingers now sweep through the object
 
 
-def test_finger_length_too_long_leaves_the_object_outside_the_pads(panda_dir):
-    setup = get_gripper_setup("franka").with_hand_overrides(finger_length=0.07)
+def test_finger_length_too_long_leaves_the_object_outside_the_pads():
+    setup = get_gripper_setup("franka_builtin").with_hand_overrides(finger_length=0.07)
     report = validate_gripper(setup, samples=20, objects=["sugar_box"])
     assert report.total_straddled < report.total_samples
     assert "object outside the pads" in report.result_line()
@@ -389,22 +395,40 @@ def test_validate_gripper_rejects_bad_arguments():
 # ---------------------------------------------------------------------------------- scripts
 
 
-def test_validate_script_exit_codes(panda_dir):
+def test_validate_script_exit_codes():
     script = str(SCRIPTS / "validate_gripper.py")
-    ok = run_script(script, "--gripper", "franka", "--samples", "3", "--objects", "can")
+    ok = run_script(script, "--gripper", "franka_builtin", "--samples", "3", "--objects", "can")
     assert ok.returncode == 0, ok.stdout + ok.stderr
     assert ok.stdout.strip().splitlines()[-1].startswith("RESULT: PASS ✓ — 0/12 grasps")
-    bad = run_script(script, "--gripper", "franka", "--samples", "3", "--move-site", "-0.02")
+    bad = run_script(
+        script, "--gripper", "franka_builtin", "--samples", "3", "--move-site", "-0.02"
+    )
     assert bad.returncode == 1
     assert "move grasp_site forward by 20.0 mm" in bad.stdout
     assert bad.stdout.strip().splitlines()[-1].startswith("RESULT: FAIL ✗")
+
+
+def test_validate_all_without_the_menagerie_validates_the_builtin_grippers(tmp_path):
+    """No MENAGERIE_ROOT, an empty package cache and an unreachable download host."""
+    env = {k: v for k, v in os.environ.items() if k != "MENAGERIE_ROOT"}
+    env.update(MENAGERIE_CACHE_DIR=str(tmp_path), MENAGERIE_BASE_URL="http://127.0.0.1:9/x")
+    script = str(SCRIPTS / "validate_gripper.py")
+    result = run_script(script, "--all", "--samples", "2", "--objects", "can", env=env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    lines = [line for line in result.stdout.splitlines() if line.startswith("RESULT")]
+    assert len(lines) == 4
+    assert sum(line.startswith("RESULT: PASS ✓") for line in lines) == 2
+    for name in MENAGERIE_GRIPPERS:
+        assert f"RESULT: NOT VALIDATED — the model of {name!r} is not available here" in lines
+    single = run_script(script, "--gripper", "franka", "--samples", "2", env=env)
+    assert single.returncode == 1 and "RESULT: FAIL ✗ — could not load" in single.stdout
 
 
 def test_validate_script_rejects_bad_arguments():
     script = str(SCRIPTS / "validate_gripper.py")
     unknown = run_script(script, "--gripper", "schunk")
     assert unknown.returncode == 2
-    assert "known grippers: franka, robotiq_2f85" in unknown.stderr
+    assert f"known grippers: {ALL_GRIPPERS}" in unknown.stderr
     assert run_script(script).returncode == 2  # neither --gripper nor --all
     assert run_script(script, "--all", "--samples", "0").returncode == 2
 
@@ -445,12 +469,12 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_viewer_check_serves_http(panda_dir):
+def test_viewer_check_serves_http():
     pytest.importorskip("viser")
     port = free_port()
     result = run_script(
         str(SCRIPTS / "visualize_grasps.py"),
-        *("--gripper", "franka", "--object", "can", "--samples", "3"),
+        *("--gripper", "franka_builtin", "--object", "can", "--samples", "3"),
         *("--port", str(port), "--check"),
     )
     assert result.returncode == 0, result.stdout + result.stderr

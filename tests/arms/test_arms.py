@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import RobotModel
 from mj_manipulator.arms import (
     FRANKA_HOME,
     GEN3_HOME,
@@ -36,8 +37,8 @@ from mj_manipulator.model.arm import Arm
 from mj_manipulator.world.environment import Environment
 
 
-def _panda_spec(panda_dir, with_site=True):
-    spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
+def _panda_spec(panda, with_site=True):
+    spec = panda.spec()
     if with_site:
         add_franka_ee_site(spec)
     return spec
@@ -54,23 +55,30 @@ def _round_trip(arm, q):
 
 # ---------------------------------------------------------------------- factories
 @pytest.mark.parametrize(
-    "fixture,file,home",
+    "name,entry,home",
     [
-        ("ur5e_dir", "ur5e.xml", UR5E_HOME),
-        ("panda_dir", "panda.xml", FRANKA_HOME),
-        ("iiwa14_dir", "iiwa14.xml", IIWA14_HOME),
-        ("gen3_dir", "gen3.xml", GEN3_HOME),
-        ("xarm7_dir", "xarm7.xml", XARM7_HOME),
+        ("universal_robots_ur5e", "ur5e", UR5E_HOME),
+        ("franka_emika_panda", "panda", FRANKA_HOME),
+        ("kuka_iiwa_14", "iiwa14", IIWA14_HOME),
     ],
 )
-def test_home_matches_menagerie_keyframe(request, fixture, file, home):
+def test_home_matches_menagerie_keyframe(model_source, name, entry, home):
+    model = RobotModel(name, model_source).model(entry)
+    np.testing.assert_allclose(model.key("home").qpos[: len(home)], home)
+
+
+@pytest.mark.parametrize(
+    "fixture,file,home",
+    [("gen3_dir", "gen3.xml", GEN3_HOME), ("xarm7_dir", "xarm7.xml", XARM7_HOME)],
+)
+def test_home_matches_menagerie_keyframe_without_builtin(request, fixture, file, home):
     model = mujoco.MjModel.from_xml_path(str(request.getfixturevalue(fixture) / file))
     np.testing.assert_allclose(model.key("home").qpos[: len(home)], home)
 
 
 class TestUR5eFactory:
-    def test_creates_arm_with_analytic_ik(self, ur5e_dir):
-        arm = create_ur5e_arm(Environment(ur5e_dir / "scene.xml"))
+    def test_creates_arm_with_analytic_ik(self, ur5e):
+        arm = create_ur5e_arm(Environment(ur5e.spec()))
         assert isinstance(arm, Arm) and arm.dof == 6 and arm.name == "ur5e"
         assert arm.config.joint_names == list(UR5E_JOINT_NAMES)
         assert len(arm.actuator_ids) == 6
@@ -79,14 +87,14 @@ class TestUR5eFactory:
         np.testing.assert_allclose(arm.config.kinematic_limits.velocity, np.pi / 2)
         _round_trip(arm, UR5E_HOME + 0.1)
 
-    def test_unknown_site_is_a_clear_error(self, ur5e_dir):
+    def test_unknown_site_is_a_clear_error(self, ur5e):
         with pytest.raises(ValueError, match="no site named 'nope'"):
-            create_ur5e_arm(Environment(ur5e_dir / "scene.xml"), ee_site="nope")
+            create_ur5e_arm(Environment(ur5e.spec()), ee_site="nope")
 
 
 class TestFrankaFactory:
-    def test_creates_arm_after_adding_the_site(self, panda_dir):
-        arm = create_franka_arm(Environment(_panda_spec(panda_dir)))
+    def test_creates_arm_after_adding_the_site(self, panda):
+        arm = create_franka_arm(Environment(_panda_spec(panda)))
         assert arm.dof == 7 and arm.config.ee_site == "grasp_site"
         assert isinstance(arm.ik_solver, MuJoCoEAIKSolver)
         assert arm.ik_solver.fixed_joint_index == 6
@@ -95,12 +103,12 @@ class TestFrankaFactory:
         for s in _round_trip(arm, q)[:5]:
             assert arm.within_limits(s)
 
-    def test_without_site_fails_clearly(self, panda_dir):
+    def test_without_site_fails_clearly(self, panda):
         with pytest.raises(ValueError, match="add_franka_ee_site"):
-            create_franka_arm(Environment(_panda_spec(panda_dir, with_site=False)))
+            create_franka_arm(Environment(_panda_spec(panda, with_site=False)))
 
-    def test_site_sits_on_the_palm(self, panda_dir):
-        env = Environment(_panda_spec(panda_dir))
+    def test_site_sits_on_the_palm(self, panda):
+        env = Environment(_panda_spec(panda))
         model = env.model
         sid = model.site("grasp_site").id
         assert model.site_bodyid[sid] == model.body("hand").id
@@ -115,8 +123,8 @@ class TestFrankaFactory:
         assert left[2] < 0 < FRANKA_FINGER_LENGTH  # finger bodies start behind the palm
         np.testing.assert_allclose(left[[0, 2]], right[[0, 2]], atol=1e-9)
 
-    def test_site_helper_errors(self, panda_dir):
-        spec = _panda_spec(panda_dir)
+    def test_site_helper_errors(self, panda):
+        spec = _panda_spec(panda)
         with pytest.raises(ValueError, match="already has a site"):
             add_franka_ee_site(spec)
         with pytest.raises(ValueError, match="no body named 'left/hand'"):
@@ -124,14 +132,14 @@ class TestFrankaFactory:
 
 
 class TestIIWA14Factory:
-    def test_creates_arm(self, iiwa14_dir):
-        arm = create_iiwa14_arm(Environment(iiwa14_dir / "scene.xml"))
+    def test_creates_arm(self, iiwa14):
+        arm = create_iiwa14_arm(Environment(iiwa14.spec()))
         assert arm.dof == 7 and arm.config.ee_site == "attachment_site"
         assert arm.ik_solver.fixed_joint_index == 4
         _round_trip(arm, IIWA14_HOME + 0.2)
 
-    def test_ee_site_offset_along_flange_z(self, iiwa14_dir):
-        spec = mujoco.MjSpec.from_file(str(iiwa14_dir / "scene.xml"))
+    def test_ee_site_offset_along_flange_z(self, iiwa14):
+        spec = iiwa14.spec()
         add_iiwa14_ee_site(spec, offset=0.15)
         env = Environment(spec)
         arm = create_iiwa14_arm(env, ee_site="grasp_site")
@@ -165,8 +173,8 @@ class TestFallbackFactories:
 
 class TestWithIkModes:
     @pytest.mark.parametrize("mode", ["none", False, None])
-    def test_none(self, ur5e_dir, mode):
-        arm = create_ur5e_arm(Environment(ur5e_dir / "scene.xml"), with_ik=mode)
+    def test_none(self, ur5e, mode):
+        arm = create_ur5e_arm(Environment(ur5e.spec()), with_ik=mode)
         assert arm.ik_solver is None
         with pytest.raises(RuntimeError, match="no IK solver"):
             arm.inverse_kinematics(arm.get_ee_pose())
@@ -175,32 +183,32 @@ class TestWithIkModes:
         "mode,cls",
         [(True, MuJoCoEAIKSolver), ("eaik", MuJoCoEAIKSolver), ("numerical", NumericalIKSolver)],
     )
-    def test_solver_kinds(self, ur5e_dir, mode, cls):
-        arm = create_ur5e_arm(Environment(ur5e_dir / "scene.xml"), with_ik=mode)
+    def test_solver_kinds(self, ur5e, mode, cls):
+        arm = create_ur5e_arm(Environment(ur5e.spec()), with_ik=mode)
         assert isinstance(arm.ik_solver, cls)
         _round_trip(arm, UR5E_HOME + 0.1)
 
-    def test_bad_modes(self, ur5e_dir):
-        env = Environment(ur5e_dir / "scene.xml")
+    def test_bad_modes(self, ur5e):
+        env = Environment(ur5e.spec())
         with pytest.raises(ValueError, match="with_ik"):
             create_ur5e_arm(env, with_ik="analytic")
         with pytest.raises(TypeError, match="with_ik"):
             create_ur5e_arm(env, with_ik=3)
 
-    def test_ik_kwargs_reach_the_solver(self, iiwa14_dir):
-        env = Environment(iiwa14_dir / "scene.xml")
+    def test_ik_kwargs_reach_the_solver(self, iiwa14):
+        env = Environment(iiwa14.spec())
         arm = create_iiwa14_arm(env, ik_kwargs={"n_lock_samples": 8})
         assert arm.ik_solver.n_lock_samples == 8
 
 
 class TestPrefix:
     @pytest.mark.filterwarnings("ignore:Attach conflict")  # child <option> is not merged
-    def test_attached_ur5e_on_an_offset_mount(self, ur5e_dir):
+    def test_attached_ur5e_on_an_offset_mount(self, ur5e):
         world = mujoco.MjSpec()
         mount = world.worldbody.add_body(name="mount", pos=[0.5, -0.3, 0.7])
         mount.quat = [np.cos(0.3), 0.0, np.sin(0.3), 0.0]
         frame = mount.add_frame()
-        child = mujoco.MjSpec.from_file(str(ur5e_dir / "ur5e.xml"))
+        child = ur5e.spec("ur5e")
         world.attach(child, prefix="left/", frame=frame)
         env = Environment(world)
         arm = create_ur5e_arm(env, prefix="left/")
@@ -210,23 +218,23 @@ class TestPrefix:
         sols = _round_trip(arm, np.array([0.4, -1.1, 1.2, -0.3, 0.9, 0.2]))
         assert len(sols) == 8  # one per IK branch (aliases=True would list 256)
 
-    def test_wrong_prefix(self, ur5e_dir):
+    def test_wrong_prefix(self, ur5e):
         with pytest.raises(ValueError, match="no joint named 'right/shoulder_pan_joint'"):
-            create_ur5e_arm(Environment(ur5e_dir / "scene.xml"), prefix="right/")
+            create_ur5e_arm(Environment(ur5e.spec()), prefix="right/")
 
 
 # ---------------------------------------------------------------------- model helpers
 class TestModelHelpers:
     @pytest.mark.parametrize(
-        "fixture,file,helper,root",
+        "name,helper,root",
         [
-            ("ur5e_dir", "scene.xml", add_ur5e_gravcomp, "base"),
-            ("panda_dir", "scene.xml", add_franka_gravcomp, "link0"),
-            ("iiwa14_dir", "scene.xml", add_iiwa14_gravcomp, "base"),
+            ("universal_robots_ur5e", add_ur5e_gravcomp, "base"),
+            ("franka_emika_panda", add_franka_gravcomp, "link0"),
+            ("kuka_iiwa_14", add_iiwa14_gravcomp, "base"),
         ],
     )
-    def test_gravcomp_covers_the_subtree(self, request, fixture, file, helper, root):
-        spec = mujoco.MjSpec.from_file(str(request.getfixturevalue(fixture) / file))
+    def test_gravcomp_covers_the_subtree(self, model_source, name, helper, root):
+        spec = RobotModel(name, model_source).spec()
         count = helper(spec)
         model = spec.compile()
         rootid = model.body(root).id
@@ -235,23 +243,28 @@ class TestModelHelpers:
         assert np.all(model.body_gravcomp[subtree] == 1.0)
         assert model.body_gravcomp[0] == 0.0
 
-    def test_finger_exclude(self, panda_dir):
-        spec = _panda_spec(panda_dir)
+    def test_finger_exclude(self, panda):
+        spec = _panda_spec(panda)
         add_franka_finger_exclude(spec)
         model = spec.compile()
         left, right = model.body("left_finger").id, model.body("right_finger").id
         signature = (min(left, right) << 16) + max(left, right)
         assert signature in set(model.exclude_signature)
 
-    def test_pad_friction(self, panda_dir):
-        spec = _panda_spec(panda_dir)
-        assert add_franka_pad_friction(spec, sliding=1.7, torsional=0.04) == 12
+    def test_pad_friction(self, panda):
+        spec = _panda_spec(panda)
+        count = add_franka_pad_friction(spec, sliding=1.7, torsional=0.04)
         model = spec.compile()
+        changed = 0
         for body in ("left_finger", "right_finger"):
             bid = model.body(body).id
             geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == bid]
             colliding = [g for g in geoms if model.geom_contype[g] or model.geom_conaffinity[g]]
-            np.testing.assert_allclose(model.geom_friction[colliding, :2], [[1.7, 0.04]] * 6)
+            assert len(colliding) >= 6  # the finger and its pads
+            expected = [[1.7, 0.04]] * len(colliding)
+            np.testing.assert_allclose(model.geom_friction[colliding, :2], expected)
+            changed += len(colliding)
+        assert count == changed
         with pytest.raises(ValueError, match="sliding"):
             add_franka_pad_friction(spec, sliding=0.0)
 
@@ -265,9 +278,9 @@ def _is_descendant(model, body, root):
 
 
 # ---------------------------------------------------------------------- grip force
-def _squeeze(panda_dir, radius, fix, target=70.0, seconds=1.0):
+def _squeeze(panda, radius, fix, target=70.0, seconds=1.0):
     """Close the hand on a free cylinder (gravity off); per-pad normal forces and the model."""
-    spec = _panda_spec(panda_dir)
+    spec = _panda_spec(panda)
     add_franka_finger_exclude(spec)
     spec.option.gravity = [0.0, 0.0, 0.0]
     body = spec.worldbody.add_body(name="cylinder")
@@ -314,24 +327,24 @@ def _pad_forces(model, data):
 
 class TestFrankaGripForce:
     @pytest.mark.parametrize("radius", [0.01, 0.035])
-    def test_constant_force_at_any_gap(self, panda_dir, radius):
-        forces, _, _ = _squeeze(panda_dir, radius, fix=True)
+    def test_constant_force_at_any_gap(self, panda, radius):
+        forces, _, _ = _squeeze(panda, radius, fix=True)
         np.testing.assert_allclose(forces, [70.0, 70.0], rtol=0.05)
 
-    def test_menagerie_actuator_is_weak(self, panda_dir):
-        forces, _, _ = _squeeze(panda_dir, 0.01, fix=False)
+    def test_menagerie_actuator_is_weak(self, panda):
+        forces, _, _ = _squeeze(panda, 0.01, fix=False)
         assert max(forces) < 5.0
 
-    def test_other_target_and_reopening(self, panda_dir):
-        forces, model, data = _squeeze(panda_dir, 0.02, fix=True, target=30.0, seconds=0.4)
+    def test_other_target_and_reopening(self, panda):
+        forces, model, data = _squeeze(panda, 0.02, fix=True, target=30.0, seconds=0.4)
         np.testing.assert_allclose(forces, [30.0, 30.0], rtol=0.05)
         data.ctrl[7] = 255.0  # still the Menagerie "open" value
         for _ in range(300):
             mujoco.mj_step(model, data)
         np.testing.assert_allclose(data.qpos[7:9], [0.04, 0.04], atol=2e-3)
 
-    def test_bad_arguments(self, panda_dir):
-        model = _panda_spec(panda_dir).compile()
+    def test_bad_arguments(self, panda):
+        model = _panda_spec(panda).compile()
         with pytest.raises(ValueError, match="target_force"):
             fix_franka_grip_force(model, 0.0)
         with pytest.raises(ValueError, match="no actuator"):

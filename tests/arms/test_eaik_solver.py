@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import RobotModel
 from mj_manipulator.arms.eaik_solver import (
     KinematicsNotDecomposableError,
     MuJoCoEAIKSolver,
@@ -30,22 +31,22 @@ FK_TOL = 1e-9
 
 
 # ---------------------------------------------------------------------- fixtures
+# The arms from each model source: IK is exact on the Menagerie and the built-in models alike.
 @pytest.fixture(scope="module")
-def ur5e(ur5e_dir):
-    env = Environment(ur5e_dir / "scene.xml")
-    return create_ur5e_arm(env)
+def ur5e(model_source):
+    return create_ur5e_arm(RobotModel("universal_robots_ur5e", model_source).env())
 
 
 @pytest.fixture(scope="module")
-def panda(panda_dir):
-    spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
+def panda(model_source):
+    spec = RobotModel("franka_emika_panda", model_source).spec()
     add_franka_ee_site(spec)
     return create_franka_arm(Environment(spec))
 
 
 @pytest.fixture(scope="module")
-def iiwa(iiwa14_dir):
-    return create_iiwa14_arm(Environment(iiwa14_dir / "scene.xml"))
+def iiwa(model_source):
+    return create_iiwa14_arm(RobotModel("kuka_iiwa_14", model_source).env())
 
 
 def _random_configs(arm, n, seed):
@@ -82,7 +83,7 @@ class TestExtractHP:
         assert np.array_equal(H[1], H[2]) and np.array_equal(H[2], H[3])
 
     @pytest.mark.parametrize("name", ["ur5e", "panda", "iiwa"])
-    def test_poe_fk_matches_mujoco(self, request, name):
+    def test_poe_fk_matches_mujoco(self, request, model_source, name):
         arm = request.getfixturevalue(name)
         chain = PoEChain(*_hp(arm))
         W2B = _world_to_base(arm)
@@ -156,7 +157,7 @@ def _check_solutions(arm, sols, target):
 
 class TestRoundTrip:
     @pytest.mark.parametrize("name,min_share", [("ur5e", 1.0), ("panda", 0.96), ("iiwa", 0.96)])
-    def test_fk_ik_round_trip(self, request, name, min_share):
+    def test_fk_ik_round_trip(self, request, model_source, name, min_share):
         arm = request.getfixturevalue(name)
         solved = 0
         configs = _random_configs(arm, 25, seed=2)
@@ -182,7 +183,7 @@ class TestRoundTrip:
             ur5e.set_joint_positions(np.zeros(6))
 
     @pytest.mark.parametrize("name", ["panda", "iiwa"])
-    def test_ordering_by_distance(self, request, name):
+    def test_ordering_by_distance(self, request, model_source, name):
         arm = request.getfixturevalue(name)
         q_ref = _random_configs(arm, 1, seed=6)[0]
         lengths = []
@@ -210,7 +211,7 @@ class TestRoundTrip:
         assert np.linalg.norm(sols[0] - q) < 0.05
 
     @pytest.mark.parametrize("name", ["iiwa", "ur5e"])
-    def test_max_solutions_returns_the_nearest(self, request, name):
+    def test_max_solutions_returns_the_nearest(self, request, model_source, name):
         arm = request.getfixturevalue(name)
         q = _random_configs(arm, 1, seed=7)[0]
         target = arm.forward_kinematics(q)
@@ -238,7 +239,7 @@ class TestOtherLockChoices:
     """Both sweep strategies: first-joint lock (one robot) and a middle joint (a bank)."""
 
     @pytest.mark.parametrize("name,k", [("iiwa", 0), ("iiwa", 2), ("panda", 5)])
-    def test_round_trip(self, request, name, k):
+    def test_round_trip(self, request, model_source, name, k):
         arm = request.getfixturevalue(name)
         solver = MuJoCoEAIKSolver(
             arm.model,
@@ -414,8 +415,8 @@ class TestAliases:
 
 # ---------------------------------------------------------------------- frames
 class TestFrames:
-    def test_follows_a_moving_base(self, ur5e_dir):
-        env = Environment(ur5e_dir / "scene.xml")
+    def test_follows_a_moving_base(self, model_source):
+        env = RobotModel("universal_robots_ur5e", model_source).env()
         arm = create_ur5e_arm(env)
         base = arm_base_body_id(arm)
         q = np.array([0.3, -1.2, 1.0, -0.5, 0.8, 0.1])
@@ -429,9 +430,10 @@ class TestFrames:
         sols = arm.ik_solver.solve_valid(target, q_init=q)
         np.testing.assert_allclose(sols[0], q, atol=1e-7)
 
-    def test_tcp_offset(self, ur5e_dir):
+    def test_tcp_offset(self, model_source):
         tcp = make_pose(rotation_about([1, 0, 0], 0.3), [0.0, 0.02, 0.15])
-        arm = create_ur5e_arm(Environment(ur5e_dir / "scene.xml"), tcp_offset=tcp)
+        env = RobotModel("universal_robots_ur5e", model_source).env()
+        arm = create_ur5e_arm(env, tcp_offset=tcp)
         q = np.array([0.1, -1.0, 1.3, -0.2, 1.1, -0.4])
         target = arm.forward_kinematics(q)  # includes the TCP offset
         sols = arm.ik_solver.solve_valid(target, q_init=q)

@@ -29,10 +29,10 @@ def clean_blackboard():
 
 
 @pytest.fixture(scope="module")
-def franka(panda_dir):
+def franka(model_source):
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
-    return build_franka_robot(SCENE, seed=1)
+    return build_franka_robot(SCENE, seed=1, model=model_source)
 
 
 @pytest.fixture
@@ -484,10 +484,10 @@ def test_pickup_stops_at_the_first_failure(session, monkeypatch):
     np.testing.assert_allclose(arm.get_joint_positions(), robot.home_configuration("franka"))
 
 
-def test_two_namespaces_drive_two_robots_without_interfering(robot):
+def test_two_namespaces_drive_two_robots_without_interfering(robot, model_source):
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
-    other = build_franka_robot(SCENE, seed=1)
+    other = build_franka_robot(SCENE, seed=1, model=model_source)
     with robot.session(physics=False) as ctx_a, other.session(physics=False) as ctx_b:
         board_a = bt.setup_blackboard("/a", robot, ctx_a, "franka", target="can_0")
         board_b = bt.setup_blackboard("/b", other, ctx_b, "franka", target="can_1")

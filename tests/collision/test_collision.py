@@ -20,7 +20,6 @@ from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.core.config import ArmConfig, KinematicLimits
 from mj_manipulator.model.arm import Arm
 from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.menagerie import menagerie_scene
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
 TABLE_TOP = 0.4
@@ -34,9 +33,9 @@ Q_HELD_HITS_ARM = np.array([0.842, 0.028, 0.18, -2.167, 0.457, -0.018, 0.965])
 
 
 @pytest.fixture(scope="module")
-def panda_model(panda_dir):
+def panda_model(panda):
     """Panda scene with a table, three free cans and a grasp site on the hand."""
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
+    spec = panda.spec()
     table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, TABLE_TOP / 2])
     table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
     for i, (x, y) in enumerate([(0.5, -0.15), (0.5, 0.15), (0.65, 0.0)]):

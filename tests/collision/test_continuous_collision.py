@@ -16,7 +16,6 @@ from mj_manipulator.collision.continuous import (
 )
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.menagerie import menagerie_scene
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
 TABLE_TOP = 0.4
@@ -27,9 +26,9 @@ Q_SELF_COLLISION = np.array([2.407, 0.6, 1.118, -2.58, -2.759, 0.23, 2.691])
 
 
 @pytest.fixture(scope="module")
-def panda_model(panda_dir):
+def panda_model(panda):
     """Panda scene with a table, two free cans and a grasp site on the hand."""
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
+    spec = panda.spec()
     table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, TABLE_TOP / 2])
     table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
     for i, y in enumerate((-0.15, 0.15)):

@@ -10,15 +10,14 @@ import pytest
 
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.menagerie import menagerie_scene
 
 CAN_RADIUS, CAN_HALF_HEIGHT = 0.03, 0.06
 
 
 @pytest.fixture(scope="module")
-def panda_model(panda_dir):
+def panda_model(panda):
     """Panda scene with a table, two free cans and a grasp site on the hand."""
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
+    spec = panda.spec()
     table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, 0.2])
     table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
     for i, y in enumerate((-0.15, 0.15)):

@@ -44,8 +44,8 @@ WEIGHTS = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])  # default length_scale 0.1 m
 DT = 0.008
 
 
-def _panda_spec(panda_dir, with_table: bool = False) -> mujoco.MjSpec:
-    spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
+def _panda_spec(panda, with_table: bool = False) -> mujoco.MjSpec:
+    spec = panda.spec()
     site = spec.body("hand").add_site()
     site.name = "grasp_site"
     site.pos = [0.0, 0.0, 0.1034]
@@ -67,8 +67,8 @@ def _panda_config() -> ArmConfig:
 
 
 @pytest.fixture(scope="module")
-def panda_model(panda_dir):
-    return _panda_spec(panda_dir).compile()
+def panda_model(builtin_panda):
+    return _panda_spec(builtin_panda).compile()
 
 
 @pytest.fixture
@@ -82,9 +82,9 @@ def panda(panda_model):
 
 
 @pytest.fixture
-def ur5e(ur5e_dir):
+def ur5e(builtin_ur5e):
     arm = Arm(
-        Environment(ur5e_dir / "scene.xml"),
+        Environment(builtin_ur5e.spec()),
         ArmConfig(
             name="ur5e",
             joint_names=UR5E_JOINTS,
@@ -437,8 +437,8 @@ def test_move_stops_when_stop_condition_fires(panda):
     assert panda.get_ee_pose()[2, 3] == pytest.approx(z_start - 0.03, abs=0.1 * DT + 1e-6)
 
 
-def test_move_until_contact_stops_on_a_real_contact(panda_dir):
-    env = Environment(_panda_spec(panda_dir, with_table=True))
+def test_move_until_contact_stops_on_a_real_contact(builtin_panda):
+    env = Environment(_panda_spec(builtin_panda, with_table=True))
     arm = Arm(
         env,
         _panda_config(),
@@ -565,11 +565,11 @@ def test_osqp_solver_prints_nothing(panda, capfd, polishing):
     assert out == "" and err == ""
 
 
-def test_move_and_move_to_drive_a_physics_sim_context(panda_dir):
+def test_move_and_move_to_drive_a_physics_sim_context(builtin_panda):
     from mj_manipulator.execution.sim_context import SimContext
     from mj_manipulator.model.arm import add_subtree_gravcomp
 
-    spec = _panda_spec(panda_dir)
+    spec = _panda_spec(builtin_panda)
     add_subtree_gravcomp(spec, "link0")
     env = Environment(spec)
     mujoco.mj_resetDataKeyframe(env.model, env.data, env.model.key("home").id)
@@ -597,8 +597,8 @@ def test_move_and_move_to_drive_a_physics_sim_context(panda_dir):
         assert dp < 2e-3 and dr < 2e-2
 
 
-def test_same_controller_code_runs_the_iiwa14(iiwa14_dir):
-    env = Environment(iiwa14_dir / "scene.xml")
+def test_same_controller_code_runs_the_iiwa14(builtin_iiwa14):
+    env = Environment(builtin_iiwa14.spec())
     mujoco.mj_resetDataKeyframe(env.model, env.data, env.model.key("home").id)
     mujoco.mj_forward(env.model, env.data)
     arm = Arm(
@@ -617,10 +617,10 @@ def test_same_controller_code_runs_the_iiwa14(iiwa14_dir):
     np.testing.assert_allclose(arm.get_ee_pose()[:3, 3] - start[:3, 3], [0, 0.04, 0], atol=2e-4)
 
 
-def test_seed_example_with_the_franka_factory_and_a_tcp_offset(panda_dir):
+def test_seed_example_with_the_franka_factory_and_a_tcp_offset(builtin_panda):
     from mj_manipulator.arms.franka import add_franka_ee_site, create_franka_arm
 
-    spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
+    spec = builtin_panda.spec()
     add_franka_ee_site(spec)
     env = Environment(spec)
     tcp = make_pose(rotation_about([1, 0, 0], 0.3), [0.01, -0.02, 0.05])

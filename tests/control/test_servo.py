@@ -30,10 +30,10 @@ TABLE_TOP = 0.22  # top face of the F/T scene's table (m)
 
 
 @pytest.fixture(scope="module")
-def franka(panda_dir):
+def franka():
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
-    return build_franka_robot(SCENE, seed=0)
+    return build_franka_robot(SCENE, seed=0, model="builtin")
 
 
 @pytest.fixture
@@ -157,9 +157,9 @@ def test_servo_is_preempted_by_a_higher_owner(robot):
 
 
 # ---------------------------------------------------------------------------- force guard
-def _panda_with_ft(panda_dir):
+def _panda_with_ft(panda):
     """Panda with a wrist force/torque sensor on the hand and a small table below it."""
-    spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
+    spec = panda.spec()
     add_subtree_gravcomp(spec, "link0")
     hand = spec.body("hand")
     hand.add_site(name="grasp_site", pos=[0, 0, 0.1034])
@@ -192,8 +192,8 @@ def _touches_table(env) -> bool:
     return any(table in (c.geom1, c.geom2) for c in env.data.contact[: env.data.ncon])
 
 
-def test_guarded_approach_stops_on_contact_with_the_table(panda_dir):
-    env, arm = _panda_with_ft(panda_dir)
+def test_guarded_approach_stops_on_contact_with_the_table(builtin_panda):
+    env, arm = _panda_with_ft(builtin_panda)
     with SimContext(env.model, env.data, {"panda": arm}, physics=True) as ctx:
         ctx.advance(0.1)
         z0 = arm.get_ee_pose()[2, 3]
@@ -216,8 +216,8 @@ def test_guarded_approach_stops_on_contact_with_the_table(panda_dir):
         assert resting < 0.5 * np.linalg.norm(outcome.wrench[:3])
 
 
-def test_guarded_transit_and_missing_contact(panda_dir):
-    env, arm = _panda_with_ft(panda_dir)
+def test_guarded_transit_and_missing_contact(builtin_panda):
+    env, arm = _panda_with_ft(builtin_panda)
     with SimContext(env.model, env.data, {"panda": arm}, physics=True) as ctx:
         up = np.array([0, 0, 0.05, 0, 0, 0])
         transit = ft_guarded_move(arm, ctx, up, max_distance=0.05, expect_contact=False)
@@ -228,8 +228,8 @@ def test_guarded_transit_and_missing_contact(panda_dir):
         assert missing.distance >= 0.9 * 0.03  # physics reaches >= 90 % of the command
 
 
-def test_guarded_move_needs_a_wrench_source(panda_dir, robot):
-    env, arm = _panda_with_ft(panda_dir)
+def test_guarded_move_needs_a_wrench_source(builtin_panda, robot):
+    env, arm = _panda_with_ft(builtin_panda)
     kinematic = SimContext(env.model, env.data, {"panda": arm}, physics=False)
     with kinematic as ctx, pytest.raises(WrenchUnavailableError, match=r"source.*kinematic mode"):
         ft_guarded_move(arm, ctx, [0, 0, -0.05, 0, 0, 0], max_distance=0.1)
@@ -378,10 +378,10 @@ def test_primitives_reject_bad_arguments(robot):
         SpeedProfile(angular="fast")
 
 
-def test_guarded_approach_on_hardware_reads_the_driver_wrench(panda_dir):
+def test_guarded_approach_on_hardware_reads_the_driver_wrench(builtin_panda):
     from mj_manipulator.execution.hardware import HardwareContext, LoopbackDriver
 
-    env, arm = _panda_with_ft(panda_dir)
+    env, arm = _panda_with_ft(builtin_panda)
     driver = LoopbackDriver(
         env.model,
         {"panda": arm},

@@ -31,10 +31,10 @@ CAP_LIN, CAP_ANG = 0.10, 1.0  # TeleopConfig defaults
 
 
 @pytest.fixture(scope="module")
-def franka(panda_dir):
+def franka():
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
-    return build_franka_robot(SCENE, seed=0)
+    return build_franka_robot(SCENE, seed=0, model="builtin")
 
 
 @pytest.fixture

@@ -169,7 +169,7 @@ def test_step_and_step_cartesian(franka_can_scene):
             ctx.step({"left": q0})
 
 
-def test_entities_are_commanded_like_arms(panda_dir):
+def test_entities_are_commanded_like_arms():
     spec = mujoco.MjSpec()
     spec.option.timestep = 0.002
     rail = spec.worldbody.add_body(name="carriage", gravcomp=1.0)
@@ -341,13 +341,14 @@ def test_a_planning_result_that_cannot_be_retimed_fails(franka_can_scene):
     np.testing.assert_allclose(arm.get_joint_positions(), q0)
 
 
-def _two_arm_scene(ur5e_dir, panda_dir, right: str):
+def _two_arm_scene(ur5e, panda, right: str):
     """A UR5e ("left") and a UR5e or a Panda ("right") 1.2 m apart, both at home."""
     world = mujoco.MjSpec()
-    sources = {"ur5e": ur5e_dir / "ur5e.xml", "panda": panda_dir / "panda.xml"}
+    models = {"ur5e": (ur5e, "ur5e"), "panda": (panda, "panda")}
     for prefix, kind, x in (("left/", "ur5e", 0.0), ("right/", right, 1.2)):
         mount = world.worldbody.add_body(name=prefix + "mount", pos=[x, 0.0, 0.0])
-        child = mujoco.MjSpec.from_file(str(sources[kind]))
+        robot, entry = models[kind]
+        child = robot.spec(entry)
         world.attach(child, prefix=prefix, frame=mount.add_frame())
     if right == "panda":
         add_franka_ee_site(world, prefix="right/")
@@ -370,8 +371,8 @@ def _step_path(arm, dq):
 
 
 @pytest.mark.filterwarnings("ignore:Attach conflict")  # child <option> is not merged
-def test_with_several_arms_the_path_dof_picks_the_arm(ur5e_dir, panda_dir):
-    env, arms = _two_arm_scene(ur5e_dir, panda_dir, right="panda")
+def test_with_several_arms_the_path_dof_picks_the_arm(builtin_ur5e, builtin_panda):
+    env, arms = _two_arm_scene(builtin_ur5e, builtin_panda, right="panda")
     home = {name: arm.get_joint_positions() for name, arm in arms.items()}
     with SimContext(env.model, env.data, arms, physics=False) as ctx:
         assert ctx.execute(_step_path(arms["right"], 0.1)).success  # 7 joints: the Panda
@@ -384,8 +385,8 @@ def test_with_several_arms_the_path_dof_picks_the_arm(ur5e_dir, panda_dir):
 
 
 @pytest.mark.filterwarnings("ignore:Attach conflict")  # child <option> is not merged
-def test_with_several_arms_of_one_dof_the_arm_must_be_named(ur5e_dir, panda_dir):
-    env, arms = _two_arm_scene(ur5e_dir, panda_dir, right="ur5e")
+def test_with_several_arms_of_one_dof_the_arm_must_be_named(builtin_ur5e, builtin_panda):
+    env, arms = _two_arm_scene(builtin_ur5e, builtin_panda, right="ur5e")
     home = {name: arm.get_joint_positions() for name, arm in arms.items()}
     plan = _step_path(arms["right"], 0.2)
     with SimContext(env.model, env.data, arms, physics=False) as ctx:

@@ -74,8 +74,8 @@ def test_stiff_contacts_keep_the_pads_from_sinking(make_franka_can_scene, stiff)
         assert sink > 3e-3  # why stiffen_finger_contacts exists
 
 
-def test_stiffen_counts_colliding_geoms(panda_dir):
-    spec = mujoco.MjSpec.from_file(str(panda_dir / "panda.xml"))
+def test_stiffen_counts_colliding_geoms(panda):
+    spec = panda.spec("panda")
     n = stiffen_finger_contacts(spec, ["left_finger", "right_finger"])
     assert n >= 2
     with pytest.raises(ValueError, match="no body named 'thumb'"):

@@ -1,4 +1,4 @@
-"""RobotiqGripper on the iiwa 14: attachment, constant grip force, grasps in both modes."""
+"""RobotiqGripper on the iiwa 14 (Menagerie and built-in 2F-85): attachment, grip force, grasps."""
 
 import mujoco
 import numpy as np
@@ -10,8 +10,10 @@ from mj_manipulator.grippers.robotiq import (
     ROBOTIQ_2F85_TRAJECTORY,
     RobotiqGripper,
     fix_robotiq_grip_force,
+    robotiq_2f85_linkage,
 )
 from mj_manipulator.trajectory.trajectory import Trajectory
+from mj_manipulator.world.models import BUILTIN_2F85_TRAJECTORY
 
 
 def _raise_shoulder(arm, dq=-0.4, n=100):
@@ -40,10 +42,21 @@ def test_attached_gripper_frames(iiwa_robotiq_can_scene):
     assert abs(opening @ T[:3, 1]) > 0.99
 
 
+def test_the_kinematic_table_is_the_one_of_the_attached_model(iiwa14, iiwa_robotiq_can_scene):
+    env, arm = iiwa_robotiq_can_scene
+    table, joints = robotiq_2f85_linkage(env.model)
+    expected = BUILTIN_2F85_TRAJECTORY if iiwa14.is_builtin else ROBOTIQ_2F85_TRAJECTORY
+    assert table is expected and arm.gripper.kinematic_table.shape == expected.shape
+    names = [env.model.joint(int(j)).name for j in arm.gripper.mechanism_joint_ids]
+    assert names == [f"gripper/{j}" for j in joints]
+    # a model without any 2F-85 joints gets the Menagerie table (and its missing names reported)
+    assert robotiq_2f85_linkage(env.model, "other/")[0] is ROBOTIQ_2F85_TRAJECTORY
+
+
 def test_kinematic_table_matches_physics_positions(iiwa_robotiq_can_scene):
     env, arm = iiwa_robotiq_can_scene
     g = arm.gripper
-    for row in ROBOTIQ_2F85_TRAJECTORY[::5]:
+    for row in g.kinematic_table[::5]:
         g.set_kinematic_position(row[0])
         assert g.get_position() == pytest.approx(row[0], abs=1e-6)
         np.testing.assert_allclose(env.data.qpos[g.mechanism_qpos], row[1:])

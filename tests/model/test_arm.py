@@ -1,4 +1,4 @@
-"""The generic Arm on a real Menagerie model: names, indices, kinematics, limits, F/T."""
+"""The generic Arm on a real robot model (the built-in iiwa 14): names, indices, kinematics, F/T."""
 
 import mujoco
 import numpy as np
@@ -12,8 +12,8 @@ from mj_manipulator.world.environment import Environment
 IIWA_JOINTS = [f"joint{i}" for i in range(1, 8)]
 
 
-def _iiwa_spec(iiwa14_dir, with_ft=False):
-    spec = mujoco.MjSpec.from_file(str(iiwa14_dir / "scene.xml"))
+def _iiwa_spec(iiwa14, with_ft=False):
+    spec = iiwa14.spec()
     if with_ft:
         site = spec.site("attachment_site")
         for kind, name in (("force", "ft_force"), ("torque", "ft_torque")):
@@ -38,8 +38,8 @@ def _config(**kw):
 
 
 @pytest.fixture
-def arm(iiwa14_dir):
-    return Arm(Environment(_iiwa_spec(iiwa14_dir)), _config())
+def arm(builtin_iiwa14):
+    return Arm(Environment(_iiwa_spec(builtin_iiwa14)), _config())
 
 
 def test_arm_resolves_names_to_indices(arm):
@@ -52,8 +52,8 @@ def test_arm_resolves_names_to_indices(arm):
     assert model.site(arm.ee_site_id).name == "attachment_site"
 
 
-def test_unknown_names_are_reported(iiwa14_dir):
-    env = Environment(_iiwa_spec(iiwa14_dir))
+def test_unknown_names_are_reported(builtin_iiwa14):
+    env = Environment(_iiwa_spec(builtin_iiwa14))
     cfg = ArmConfig(
         name="iiwa",
         joint_names=[*IIWA_JOINTS[:6], "elbow"],
@@ -97,8 +97,8 @@ def test_jacobian_matches_finite_differences(arm):
         np.testing.assert_allclose(J, Jn, atol=2e-5)
 
 
-def test_tcp_offset_shifts_ee_pose(iiwa14_dir):
-    env = Environment(_iiwa_spec(iiwa14_dir))
+def test_tcp_offset_shifts_ee_pose(builtin_iiwa14):
+    env = Environment(_iiwa_spec(builtin_iiwa14))
     offset = make_pose(translation=[0, 0, 0.1])
     plain = Arm(env, _config())
     tcp = Arm(env, _config(tcp_offset=offset))
@@ -143,8 +143,8 @@ def test_unlimited_joints_get_nominal_range():
     assert len(arm.actuator_ids) == 0
 
 
-def test_ft_sensor_wrench_and_tare(iiwa14_dir):
-    spec = _iiwa_spec(iiwa14_dir, with_ft=True)
+def test_ft_sensor_wrench_and_tare(builtin_iiwa14):
+    spec = _iiwa_spec(builtin_iiwa14, with_ft=True)
     env = Environment(spec)
     arm = Arm(env, _config(ft_force_sensor="ft_force", ft_torque_sensor="ft_torque"))
     assert arm.has_ft_sensor
@@ -163,8 +163,8 @@ def test_inverse_kinematics_requires_solver(arm):
         arm.inverse_kinematics(np.eye(4))
 
 
-def test_add_subtree_gravcomp(iiwa14_dir):
-    spec = _iiwa_spec(iiwa14_dir)
+def test_add_subtree_gravcomp(builtin_iiwa14):
+    spec = _iiwa_spec(builtin_iiwa14)
     assert add_subtree_gravcomp(spec, "link5") == 3
     model = spec.compile()
     assert model.body_gravcomp[model.body("link6").id] == 1.0
@@ -173,10 +173,10 @@ def test_add_subtree_gravcomp(iiwa14_dir):
         add_subtree_gravcomp(spec, "nope")
 
 
-def test_ft_wrench_says_it_is_unavailable_in_kinematic_mode(iiwa14_dir):
+def test_ft_wrench_says_it_is_unavailable_in_kinematic_mode(builtin_iiwa14):
     from mj_manipulator.execution.sim_context import SimContext
 
-    env = Environment(_iiwa_spec(iiwa14_dir, with_ft=True))
+    env = Environment(_iiwa_spec(builtin_iiwa14, with_ft=True))
     arm = Arm(env, _config(ft_force_sensor="ft_force", ft_torque_sensor="ft_torque"))
     with (
         SimContext(env.model, env.data, {"iiwa": arm}, physics=False),

@@ -18,10 +18,10 @@ SCENE = {"objects": {"can": 1}}
 
 
 @pytest.fixture(scope="module")
-def franka(panda_dir):
+def franka(model_source):
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
-    return build_franka_robot(SCENE, seed=0)
+    return build_franka_robot(SCENE, seed=0, model=model_source)
 
 
 @pytest.fixture

@@ -27,10 +27,10 @@ PANDA_READY = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785])
 
 
 # ---------------------------------------------------------------------------- scenes
-def _panda_spec(panda_dir, *, worktop: bool = True, cans: int = 3):
+def _panda_spec(panda, *, worktop: bool = True, cans: int = 3):
     from mj_manipulator.arms.franka import add_franka_ee_site, add_franka_finger_exclude
 
-    spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
+    spec = panda.spec()
     add_franka_ee_site(spec)
     add_franka_finger_exclude(spec)
     wb = spec.worldbody
@@ -55,9 +55,9 @@ def _env(spec):
 
 
 @pytest.fixture(scope="module")
-def panda_env(panda_dir):
-    """Menagerie Panda above a worktop with three cans."""
-    return _env(_panda_spec(panda_dir))
+def panda_env(panda):
+    """The Panda (each model source) above a worktop with three cans."""
+    return _env(_panda_spec(panda))
 
 
 @pytest.fixture(scope="module")
@@ -194,8 +194,8 @@ class TestEdgeResolution:
         assert worst <= 1.0
         assert worst > 0.3  # and the bound is not absurdly loose
 
-    def test_held_object_counts_in_the_lever_arms(self, panda_dir, franka):
-        spec = _panda_spec(panda_dir, cans=1)
+    def test_held_object_counts_in_the_lever_arms(self, panda, franka):
+        spec = _panda_spec(panda, cans=1)
         env = _env(spec)
         model = env.model
         hand = model.body("hand").id
@@ -526,12 +526,12 @@ class TestArmPlanning:
         with pytest.raises(ValueError, match="failed"):
             franka.retime(r)
 
-    def test_lift_from_resting_contact_with_a_held_can(self, panda_dir):
+    def test_lift_from_resting_contact_with_a_held_can(self, panda):
         """A can held in the hand and resting on the worktop can be lifted off it."""
         from mj_manipulator.arms.franka import create_franka_arm
         from mj_manipulator.collision.grasp_manager import GraspManager
 
-        env = _env(_panda_spec(panda_dir, cans=1))
+        env = _env(_panda_spec(panda, cans=1))
         model, data = env.model, env.data
         gm = GraspManager(model, data)
         arm = create_franka_arm(env, grasp_manager=gm)

@@ -758,9 +758,9 @@ class TestRecycling:
         env.forward()
         assert find_penetrations(env, record.objects) == []
 
-    def test_scene_on_the_menagerie_panda(self, panda_dir):
+    def test_scene_on_the_panda_scene(self, builtin_panda):
         scenario = load_scenario("recycling")
-        spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
+        spec = builtin_panda.spec()
         plate = make_pose(translation=[0.5, 0.0, 0.0])  # worktop 0.5 m in front of the base
         fixtures = {**fixture_list(scenario.spec), "worktop": [plate]}
         env = Environment.from_spec(spec, objects=pool_sizes(scenario.spec), fixtures=fixtures)

@@ -11,10 +11,10 @@ TWO_CANS = {"objects": {"can": 2}, "fixtures": {"yellow_tote": [[0.0, 0.45, 0.0]
 
 
 @pytest.fixture(scope="module")
-def franka(panda_dir):
+def franka(model_source):
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
-    return build_franka_robot(TWO_CANS, seed=3)
+    return build_franka_robot(TWO_CANS, seed=3, model=model_source)
 
 
 @pytest.fixture

@@ -12,10 +12,10 @@ SCENE = {"objects": {"can": 3}, "fixtures": {"yellow_tote": [[0.0, 0.45, 0.0]]}}
 
 
 @pytest.fixture(scope="module")
-def franka(panda_dir):
+def franka(model_source):
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
-    return build_franka_robot(SCENE, seed=0)
+    return build_franka_robot(SCENE, seed=0, model=model_source)
 
 
 def test_find_objects_lists_only_cans_on_the_worktop(franka):
@@ -91,11 +91,11 @@ def test_base_class_requires_worktop_and_reset(franka):
 PAIR = str(Path(__file__).parents[1] / "data" / "recycling_pair.py")
 
 
-@pytest.mark.parametrize("robot", ["franka", "iiwa14"])
-def test_short_recycling_run_on_each_robot(robot, iiwa14_dir, robotiq_2f85_dir, panda_dir):
+@pytest.mark.parametrize("robot", ["franka", "iiwa14", "ur5e"])
+def test_short_recycling_run_on_each_robot(robot, model_source):
     from mj_manipulator.apps.cli import run_scenario
 
-    report = run_scenario(robot, PAIR, "sort_all", physics=True, seed=1)
+    report = run_scenario(robot, PAIR, "sort_all", physics=True, seed=1, model=model_source)
     assert report.error is None
     assert report.placed == report.total == 2, report.to_text()
 

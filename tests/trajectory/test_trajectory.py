@@ -155,8 +155,8 @@ def test_samples_stay_inside_position_limits_touched_by_the_waypoints():
     assert traj.report.blends == 3
 
 
-def test_panda_joint_ranges_hold_on_paths_along_their_bounds(panda_dir):
-    model = mujoco.MjModel.from_xml_path(str(panda_dir / "panda.xml"))
+def test_panda_joint_ranges_hold_on_paths_along_their_bounds(builtin_panda):
+    model = builtin_panda.spec("panda").compile()
     ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"joint{i}") for i in range(1, 8)]
     lower, upper = model.jnt_range[ids, 0], model.jnt_range[ids, 1]
     rng = np.random.default_rng(5)
@@ -167,8 +167,8 @@ def test_panda_joint_ranges_hold_on_paths_along_their_bounds(panda_dir):
     assert np.all(traj.positions >= lower) and np.all(traj.positions <= upper)
 
 
-def test_panda_samples_pass_a_mujoco_collision_check(panda_dir):
-    model = mujoco.MjModel.from_xml_path(str(panda_dir / "scene.xml"))
+def test_panda_samples_pass_a_mujoco_collision_check(builtin_panda):
+    model = builtin_panda.spec().compile()
     data = mujoco.MjData(model)
     home = model.key_qpos[0].copy()
     lower, upper = model.jnt_range[:7, 0], model.jnt_range[:7, 1]

@@ -452,11 +452,9 @@ def test_mj_environment_reexport():
     assert mj_environment.Environment is Environment
 
 
-def test_objects_on_a_menagerie_franka_scene(panda_dir):
+def test_objects_on_a_franka_scene(builtin_panda):
     """Pooled objects added to the Panda scene: a can dropped on a worktop rests on its top."""
-    from mj_manipulator.world.menagerie import menagerie_scene
-
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
+    spec = builtin_panda.spec()
     worktop_pose = make_pose(translation=[0.0, -0.9, 0.3])
     env = Environment.from_spec(spec, objects={"can": 2}, fixtures={"worktop": [worktop_pose]})
     assert env.model.body("link7").id > 0  # still the Panda scene
@@ -484,8 +482,8 @@ class TestHomeKeyframe:
         key = model.key(HOME_KEYFRAME)
         return key.qpos.copy(), key.ctrl.copy()
 
-    def test_menagerie_panda_starts_at_home(self, panda_dir):
-        env = Environment(panda_dir / "scene.xml")
+    def test_panda_starts_at_home(self, builtin_panda):
+        env = Environment(builtin_panda.spec())
         qpos, ctrl = self.home_of(env.model)
         np.testing.assert_array_equal(env.data.qpos, qpos)
         np.testing.assert_array_equal(env.data.ctrl, ctrl)
@@ -496,8 +494,8 @@ class TestHomeKeyframe:
         mujoco.mj_kinematics(env.model, scratch)
         np.testing.assert_allclose(env.data.body("hand").xpos, scratch.body("hand").xpos)
 
-    def test_every_constructor_starts_at_home(self, panda_dir):
-        spec = mujoco.MjSpec.from_file(str(panda_dir / "scene.xml"))
+    def test_every_constructor_starts_at_home(self, builtin_panda):
+        spec = builtin_panda.spec()
         by_spec = Environment(spec)
         qpos, _ = self.home_of(by_spec.model)
         for env in (Environment.from_model(by_spec.model), Environment(by_spec.model)):
@@ -508,10 +506,8 @@ class TestHomeKeyframe:
         assert pooled.active_objects() == []
         assert pooled.get_object_pose("can_0")[2, 3] == PARK_DEPTH
 
-    def test_reset_and_fork_return_to_home(self, panda_dir):
-        env = Environment.from_spec(
-            mujoco.MjSpec.from_file(str(panda_dir / "scene.xml")), objects={"can": 1}
-        )
+    def test_reset_and_fork_return_to_home(self, builtin_panda):
+        env = Environment.from_spec(builtin_panda.spec(), objects={"can": 1})
         home = env.data.qpos.copy()
         env.activate("can", standing_at(0.5, 0.0, 0.3))
         env.data.qpos[:7] = 0.1

@@ -28,6 +28,12 @@ def make_parser() -> argparse.ArgumentParser:
         description="Run a manipulation scenario on a bundled robot (headless or interactive).",
     )
     parser.add_argument("--robot", default="franka", help=f"one of: {', '.join(robot_names())}")
+    parser.add_argument(
+        "--model",
+        default="auto",
+        choices=["auto", "menagerie", "builtin"],
+        help="robot models: the MuJoCo Menagerie if available, else built-in (auto), or force one",
+    )
     parser.add_argument("--scenario", help="scenario name (see --list-scenarios) or a .py path")
     parser.add_argument("--list-scenarios", action="store_true", help="list scenarios and exit")
     parser.add_argument("--kinematic", action="store_true", help="kinematic mode (no physics)")
@@ -65,8 +71,12 @@ def run_scenario(
     seed: int | None = None,
     viewer: str = "none",
     progress: TextIO | None = None,
+    model: str | None = None,
 ) -> Any:
     """Build a robot, run one scenario function to the end and judge the result (RunReport).
+
+    ``model`` picks the robot models: ``"auto"``, ``"menagerie"`` or ``"builtin"`` (None:
+    the robot builder's default, ``"auto"`` for the bundled robots).
 
     With ``progress`` (a text stream) a line is printed there as each place finishes, e.g.
     ``placed can_2 in yellow_tote_0 (3/5, 5.2 s)`` (objects placed so far of the scene's
@@ -83,7 +93,7 @@ def run_scenario(
             f"functions: {', '.join(sorted(functions)) or '(none)'}"
         )
     t0 = time.perf_counter()
-    robot = build_robot(robot_name, scenario, seed=seed)
+    robot = build_robot(robot_name, scenario, seed=seed, model=model)
     printer = None
     if progress is not None:
         env = robot.env
@@ -131,6 +141,7 @@ def run_headless(args: argparse.Namespace) -> int:
             seed=args.seed,
             viewer=args.viewer,
             progress=sys.stdout,
+            model=args.model,
         )
     except (ValueError, ImportError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -73,7 +73,7 @@ def run_console(args: argparse.Namespace) -> int:
     from mj_manipulator.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario) if args.scenario else None
-    robot = build_robot(args.robot, scenario, seed=args.seed)
+    robot = build_robot(args.robot, scenario, seed=args.seed, model=getattr(args, "model", "auto"))
     physics = not args.kinematic
     with robot.session(physics=physics, viewer=args.viewer, realtime=True) as ctx:
         ctx.start_background(realtime=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import inspect
 from typing import Any
 
 #: CLI name -> (display name, setup module, builder function). Add your own with
@@ -39,6 +40,17 @@ def build_robot(
         raise ValueError(f"unknown robot {name!r}; robots: {', '.join(robot_names())}")
     _, module, builder = ROBOTS[name]
     build = getattr(importlib.import_module(module), builder)
-    if model is None:
+    if model is None or (model == "auto" and not _takes_model(build)):
         return build(scenario, seed=seed)
+    if not _takes_model(build):
+        raise ValueError(f"robot {name!r} has one model; its builder takes no model={model!r}")
     return build(scenario, seed=seed, model=model)
+
+
+def _takes_model(build: Any) -> bool:
+    """Whether a builder accepts ``model=`` (registered builders may predate it)."""
+    try:
+        parameters = inspect.signature(build).parameters.values()
+    except (TypeError, ValueError):
+        return True
+    return any(p.name == "model" or p.kind is p.VAR_KEYWORD for p in parameters)

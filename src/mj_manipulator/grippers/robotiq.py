@@ -98,21 +98,16 @@ def robotiq_2f85_linkage(
 
     The Menagerie linkage has coupler and spring-link joints; the built-in 2F-85-class
     gripper (:mod:`mj_manipulator.world.models.robotiq_2f85`) only its drivers and followers,
-    whose names the Menagerie shares, so the Menagerie table is tried first.
+    whose names the Menagerie shares, so the Menagerie table is tried first. A model with
+    neither gets the Menagerie table (the gripper then names what is missing).
     """
-    candidates = (
-        (ROBOTIQ_2F85_TRAJECTORY, ROBOTIQ_2F85_TRAJECTORY_JOINTS),
-        (BUILTIN_2F85_TRAJECTORY, BUILTIN_2F85_TRAJECTORY_JOINTS),
-    )
-    for table, joints in candidates:
+    menagerie = (ROBOTIQ_2F85_TRAJECTORY, tuple(ROBOTIQ_2F85_TRAJECTORY_JOINTS))
+    for table, joints in (menagerie, (BUILTIN_2F85_TRAJECTORY, BUILTIN_2F85_TRAJECTORY_JOINTS)):
         if all(
             mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, prefix + j) >= 0 for j in joints
         ):
             return table, tuple(joints)
-    raise ValueError(
-        f"prefix: no 2F-85 linkage joints under {prefix!r} "
-        f"(looked for {prefix}{ROBOTIQ_2F85_TRAJECTORY_JOINTS[0]} and the rest)"
-    )
+    return menagerie
 
 
 class RobotiqGripper(ParallelGripper):
@@ -240,7 +235,8 @@ def load_robotiq_2f85_spec(
     if site is None:
         spec_body(spec, ROBOTIQ_2F85_MOUNT_BODY).add_site(name=site_name, pos=pos, quat=quat)
     else:
-        site.name, site.pos, site.quat = site_name, pos, quat
+        site.name = site_name
+        site.pos, site.quat = np.array(pos), np.array(quat)
     add_robotiq_pad_friction(spec)
     return spec
 

@@ -131,8 +131,7 @@ def locate_menagerie_model(name: str, *, download: bool = True) -> MenagerieLoca
         host = download_host()
         where = f"{host[0]} is" if host else "the download host is"
         raise MenagerieNotFoundError(
-            f"Menagerie model {name!r} is not in the mujoco-menagerie cache and {where} "
-            "unreachable"
+            f"Menagerie model {name!r} is not in the mujoco-menagerie cache and {where} unreachable"
         )
     try:
         path = Path(robot.path(cache, progress=None))

@@ -23,6 +23,9 @@ from mj_manipulator.world.models import (
 )
 from mj_manipulator.world.models.envelope import collidable_mesh_spec, compare_body, compare_posed
 
+#: Every test here compares against the Menagerie models (deselected where they are absent).
+pytestmark = pytest.mark.menagerie()
+
 #: (fixture, Menagerie file, built-in name, bodies whose frames are compared, mesh group).
 ROBOTS = {
     "panda": ("panda_dir", "panda.xml", "franka_emika_panda", ("link7", "hand"), 3),

@@ -108,8 +108,12 @@ class BareGripperScene:
             ],
             dtype=int,
         )
-        self.left_pad_geoms = self._pad_geoms(self.setup.left_pad_body, "left_pad_body")
-        self.right_pad_geoms = self._pad_geoms(self.setup.right_pad_body, "right_pad_body")
+        self.left_pad_geoms = self._pad_geoms(
+            self.setup.left_pad_body, "left_pad_body", self.setup.left_pad_geoms
+        )
+        self.right_pad_geoms = self._pad_geoms(
+            self.setup.right_pad_body, "right_pad_body", self.setup.right_pad_geoms
+        )
         if self.object_type is not None:
             body = model.body(OBJECT_BODY).id
             self.object_geoms = np.array([g for g in geoms if model.geom_bodyid[g] == body])
@@ -121,12 +125,18 @@ class BareGripperScene:
         self._is_object[self.object_geoms] = True
         self.place_site(np.eye(4))
 
-    def _pad_geoms(self, body_name: str, what: str) -> np.ndarray:
+    def _pad_geoms(self, body_name: str, what: str, names: tuple[str, ...] = ()) -> np.ndarray:
         model = self.model
         bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body_name)
         if bid < 0:
             raise ValueError(f"{what}: no body named {body_name!r} in the gripper model")
         on_body = [g for g in self.gripper_geoms if model.geom_bodyid[g] == bid]
+        if names:
+            named = {model.geom(int(g)).name: int(g) for g in on_body}
+            missing = [n for n in names if n not in named]
+            if missing:
+                raise ValueError(f"{what}: body {body_name!r} has no collision geoms {missing}")
+            return np.array([named[n] for n in names], dtype=int)
         primitive = [g for g in on_body if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH]
         chosen = primitive or on_body
         if not chosen:

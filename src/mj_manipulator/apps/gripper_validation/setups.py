@@ -16,6 +16,7 @@ from mj_manipulator.grippers._robotiq_2f85_trajectory import (
     ROBOTIQ_2F85_TRAJECTORY_JOINTS,
 )
 from mj_manipulator.tsr.hands import ParallelJawGripper, get_hand
+from mj_manipulator.world.models import BUILTIN_2F85_TRAJECTORY, BUILTIN_2F85_TRAJECTORY_JOINTS
 
 __all__ = ["GripperSetup", "get_gripper_setup", "gripper_setups", "register_gripper_setup"]
 
@@ -28,7 +29,8 @@ class GripperSetup:
     world). The validator puts a site ``site_name`` on ``mount_body`` at ``grasp_site_pos`` /
     ``grasp_site_quat`` (replacing the pose of an existing site of that name). The pads are the
     collision geoms of ``left_pad_body`` / ``right_pad_body`` (their primitive geoms when they
-    have any, otherwise all of them). ``open_qpos`` sets the mechanism joints to fully open.
+    have any, otherwise all of them), or the geoms named in ``left_pad_geoms`` /
+    ``right_pad_geoms`` when given. ``open_qpos`` sets the mechanism joints to fully open.
     ``hand_overrides`` go to :func:`~mj_manipulator.tsr.hands.get_hand` (e.g. to try a
     different ``finger_length``).
     """
@@ -44,6 +46,8 @@ class GripperSetup:
     open_qpos: Mapping[str, float] = field(default_factory=dict)
     hand_overrides: Mapping[str, float] = field(default_factory=dict)
     site_name: str = "grasp_site"
+    left_pad_geoms: tuple[str, ...] = ()
+    right_pad_geoms: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -63,6 +67,8 @@ class GripperSetup:
         object.__setattr__(self, "grasp_site_quat", tuple(float(v) for v in quat))
         object.__setattr__(self, "open_qpos", dict(self.open_qpos))
         object.__setattr__(self, "hand_overrides", dict(self.hand_overrides))
+        object.__setattr__(self, "left_pad_geoms", tuple(self.left_pad_geoms))
+        object.__setattr__(self, "right_pad_geoms", tuple(self.right_pad_geoms))
 
     def hand(self) -> ParallelJawGripper:
         """The grasp-template generator whose declared constants are being checked."""
@@ -79,17 +85,27 @@ class GripperSetup:
         return dataclasses.replace(self, hand_overrides={**self.hand_overrides, **overrides})
 
 
-def _load_franka_hand_spec() -> mujoco.MjSpec:
-    from mj_manipulator.world.menagerie import menagerie_file
+def _franka_hand_spec(model: str) -> Callable[[], mujoco.MjSpec]:
+    """Loader of the Franka hand alone (the ``hand`` entry point) from one model source."""
 
-    return mujoco.MjSpec.from_file(str(menagerie_file("franka_emika_panda", "hand.xml")))
+    def load() -> mujoco.MjSpec:
+        from mj_manipulator.world.model_source import model_spec
+
+        return model_spec("franka_emika_panda", model, entry="hand")
+
+    return load
 
 
-_SETUPS: dict[str, GripperSetup] = {
-    "franka": GripperSetup(
-        name="franka",
+def _robotiq_2f85_spec(model: str) -> Callable[[], mujoco.MjSpec]:
+    """Loader of the 2F-85 with its grasp site and pad friction from one model source."""
+    return lambda: robotiq.load_robotiq_2f85_spec(model=model)
+
+
+def _franka_setup(name: str, model: str, **pads: tuple[str, ...]) -> GripperSetup:
+    return GripperSetup(
+        name=name,
         hand_type="franka",
-        load_spec=_load_franka_hand_spec,
+        load_spec=_franka_hand_spec(model),
         mount_body=franka.FRANKA_HAND_BODY,
         grasp_site_pos=(0.0, 0.0, franka.FRANKA_PALM_OFFSET_FROM_HAND),
         grasp_site_quat=(1.0, 0.0, 0.0, 0.0),
@@ -99,20 +115,48 @@ _SETUPS: dict[str, GripperSetup] = {
             "finger_joint1": franka.FRANKA_FINGER_TRAVEL,
             "finger_joint2": franka.FRANKA_FINGER_TRAVEL,
         },
-    ),
-    "robotiq_2f85": GripperSetup(
-        name="robotiq_2f85",
+        **pads,
+    )
+
+
+def _robotiq_2f85_setup(name: str, model: str, open_qpos: Mapping[str, float]) -> GripperSetup:
+    return GripperSetup(
+        name=name,
         hand_type="robotiq_2f85",
-        load_spec=robotiq.load_robotiq_2f85_spec,
+        load_spec=_robotiq_2f85_spec(model),
         mount_body=robotiq.ROBOTIQ_2F85_MOUNT_BODY,
         grasp_site_pos=(0.0, 0.0, robotiq.ROBOTIQ_2F85_PALM_OFFSET_FROM_MOUNT),
         # base_mount opens the fingers along x: -90 degrees about z maps the palm's y onto it.
         grasp_site_quat=(float(np.sqrt(0.5)), 0.0, 0.0, -float(np.sqrt(0.5))),
         left_pad_body="left_pad",
         right_pad_body="right_pad",
-        open_qpos=dict(
-            zip(ROBOTIQ_2F85_TRAJECTORY_JOINTS, ROBOTIQ_2F85_TRAJECTORY[0, 1:], strict=True)
-        ),
+        open_qpos=open_qpos,
+    )
+
+
+def _open(table: np.ndarray, joints: tuple[str, ...]) -> dict[str, float]:
+    return dict(zip(joints, (float(v) for v in table[0, 1:]), strict=True))
+
+
+#: The built-in Franka fingers are boxes too: only the fingertip pad boxes are the pads.
+_BUILTIN_FRANKA_PADS = {
+    f"{side}_pad_geoms": tuple(f"{side}_finger_pad{k}" for k in range(1, 6))
+    for side in ("left", "right")
+}
+
+#: Menagerie models (``franka``, ``robotiq_2f85``) and the built-in ones (``*_builtin``).
+_SETUPS: dict[str, GripperSetup] = {
+    "franka": _franka_setup("franka", "menagerie"),
+    "robotiq_2f85": _robotiq_2f85_setup(
+        "robotiq_2f85",
+        "menagerie",
+        _open(ROBOTIQ_2F85_TRAJECTORY, ROBOTIQ_2F85_TRAJECTORY_JOINTS),
+    ),
+    "franka_builtin": _franka_setup("franka_builtin", "builtin", **_BUILTIN_FRANKA_PADS),
+    "robotiq_2f85_builtin": _robotiq_2f85_setup(
+        "robotiq_2f85_builtin",
+        "builtin",
+        _open(BUILTIN_2F85_TRAJECTORY, BUILTIN_2F85_TRAJECTORY_JOINTS),
     ),
 }
 

@@ -69,7 +69,12 @@ def test_home_matches_menagerie_keyframe(model_source, name, entry, home):
 
 @pytest.mark.parametrize(
     "fixture,file,home",
-    [("gen3_dir", "gen3.xml", GEN3_HOME), ("xarm7_dir", "xarm7.xml", XARM7_HOME)],
+    [
+        pytest.param("gen3_dir", "gen3.xml", GEN3_HOME, marks=pytest.mark.menagerie("kinova_gen3")),
+        pytest.param(
+            "xarm7_dir", "xarm7.xml", XARM7_HOME, marks=pytest.mark.menagerie("ufactory_xarm7")
+        ),
+    ],
 )
 def test_home_matches_menagerie_keyframe_without_builtin(request, fixture, file, home):
     model = mujoco.MjModel.from_xml_path(str(request.getfixturevalue(fixture) / file))

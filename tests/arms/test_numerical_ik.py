@@ -52,7 +52,13 @@ def _solver(arm, **kwargs):
 
 
 class TestRoundTrip:
-    @pytest.mark.parametrize("name", ["gen3", "xarm7"])
+    @pytest.mark.parametrize(
+        "name",
+        [
+            pytest.param("gen3", marks=pytest.mark.menagerie("kinova_gen3")),
+            pytest.param("xarm7", marks=pytest.mark.menagerie("ufactory_xarm7")),
+        ],
+    )
     def test_random_reachable_poses(self, request, name):
         arm = request.getfixturevalue(name)
         assert isinstance(arm.ik_solver, NumericalIKSolver)

@@ -366,7 +366,9 @@ def test_safe_retract_moves_up(session):
 def test_safe_retract_without_upward_motion_depends_on_clearance(session, monkeypatch):
     stuck = CartesianPathResult(False, None, 0.0, "no IK solution at 1/12 along the line")
     monkeypatch.setattr(motion_goals, "plan_cartesian_path", lambda *a, **k: stuck)
-    node = bt.SafeRetract(NS)
+    # At home the closest pair is the arm's own wrist (link5-link7): 23 mm apart on the
+    # Menagerie meshes, 11 mm on the built-in envelope, which is fitted around them.
+    node = bt.SafeRetract(NS, clear_distance=0.008)
     assert tick(node) is SUCCESS and "already clear" in node.feedback_message
     # Bring the open fingers around a can: stuck there is a failure.
     monkeypatch.undo()

@@ -213,7 +213,9 @@ def test_held_can_hitting_the_arm_is_invalid(grasped):
     assert not checker.is_valid(Q_HELD_HITS_ARM)
     bad = checker.get_contacts(Q_HELD_HITS_ARM, include_allowed=False)
     assert kinds(bad) == {ContactKind.HELD_ARM}
-    assert {frozenset((c.body1, c.body2)) for c in bad} == {frozenset(("can_0", "link4"))}
+    # the can meets link4 on the Menagerie meshes; the built-in envelope of link5 reaches it first
+    assert all("can_0" in (c.body1, c.body2) for c in bad)
+    assert {b for c in bad for b in (c.body1, c.body2)} - {"can_0"} <= {"link4", "link5"}
 
 
 def test_object_held_by_another_arm_is_environment(grasped):
@@ -415,9 +417,10 @@ def test_clearance_matches_brute_force_and_is_valid(grasped):
 
 def test_clearance_shrinks_as_the_fingers_approach_the_table(env):
     checker = CollisionChecker(env.model, env.data, JOINTS)
-    # Below ~2 cm the fingertips (1 cm under the grasp site) are the closest pair; above,
-    # link5 ↔ link7 (about 2.2 cm apart at these wrist angles) limit the clearance.
-    heights = [0.43, 0.425, 0.42, 0.415, 0.412, 0.4105]
+    # Below ~1 cm the fingertips (1 cm under the grasp site) are the closest pair; above,
+    # link5 ↔ link7 limit the clearance (about 2.2 cm apart at these wrist angles on the
+    # Menagerie meshes, 1.1 cm on the built-in envelope fitted around them).
+    heights = [0.419, 0.417, 0.415, 0.413, 0.412, 0.4105]
     q = env.data.qpos[:7].copy()
     values = []
     for z in heights:

@@ -185,19 +185,25 @@ def test_grown_shapes_contain_the_original(panda_model):
     grown = fcl_geometry(model, box, 0.01)
     assert isinstance(grown, fcl.Box)
     np.testing.assert_allclose(grown.side, 2 * (model.geom_size[box] + 0.01))
-    hand = next(
+    # the hand housing: a convex mesh on the Menagerie Panda, a box on the built-in one
+    housing = [
         g
         for g in range(model.ngeom)
-        if model.geom_type[g] == 7
-        and model.body(model.geom_bodyid[g]).name == "hand"
-        and model.geom_contype[g]
+        if model.body(model.geom_bodyid[g]).name == "hand" and model.geom_contype[g]
+    ]
+    hand = next(
+        (g for g in housing if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH), housing[0]
     )
     original = fcl.CollisionObject(fcl_geometry(model, hand, 0.0))
     inflated = fcl.CollisionObject(fcl_geometry(model, hand, 0.004))
-    # a small sphere 2 mm beyond the hull along +z: outside the hull, inside the grown copy
-    start = model.mesh_vertadr[model.geom_dataid[hand]]
-    verts = model.mesh_vert[start : start + model.mesh_vertnum[model.geom_dataid[hand]]]
-    top = verts[np.argmax(verts[:, 2])]
+    # a small sphere 2 mm beyond the shape along +z: outside it, inside the grown copy
+    if model.geom_type[hand] == mujoco.mjtGeom.mjGEOM_MESH:
+        start = model.mesh_vertadr[model.geom_dataid[hand]]
+        verts = model.mesh_vert[start : start + model.mesh_vertnum[model.geom_dataid[hand]]]
+        top = verts[np.argmax(verts[:, 2])]
+    else:
+        assert model.geom_type[hand] == mujoco.mjtGeom.mjGEOM_BOX
+        top = np.array([0.0, 0.0, model.geom_size[hand][2]])
     probe = fcl.CollisionObject(fcl.Sphere(1e-4), fcl.Transform(top + np.array([0, 0, 0.002])))
     request = fcl.CollisionRequest()
     assert fcl.collide(original, probe, request, fcl.CollisionResult()) == 0

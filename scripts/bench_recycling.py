@@ -1,13 +1,14 @@
 """Recycling benchmark: cans verified in the tote per robot and mode, over several seeds.
 
-    uv run python scripts/bench_recycling.py                 # 10 seeds, both robots, physics
+    uv run python scripts/bench_recycling.py                 # 10 seeds, every robot, physics
+    uv run python scripts/bench_recycling.py --model builtin  # the built-in models
     uv run python scripts/bench_recycling.py --kinematic --seeds 5
     uv run python scripts/bench_recycling.py --robots franka --seeds 3 --json out.json
 
 Prints one row per run and a summary table with totals, crashes and the median wall time
 per can (the headless run, robot construction included); a progress bar over the runs goes
-to stderr when it is a terminal. Set ``MENAGERIE_ROOT`` to a MuJoCo Menagerie checkout (or let
-mujoco-menagerie download the models).
+to stderr when it is a terminal. ``--model`` picks the robot models (``auto``: the MuJoCo
+Menagerie when ``MENAGERIE_ROOT`` or the mujoco-menagerie cache has them, else built-in).
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from mj_manipulator.apps.cli import run_scenario
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--robots", nargs="+", default=["franka", "iiwa14"])
+    parser.add_argument("--robots", nargs="+", default=["franka", "iiwa14", "ur5e"])
+    parser.add_argument("--model", choices=["auto", "menagerie", "builtin"], default="auto")
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--kinematic", action="store_true")
@@ -34,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.ERROR)
     mode = "kinematic" if args.kinematic else "physics"
+    print(f"models: {args.model}")
     rows, reports = [], []
     runs = [
         (robot, seed)
@@ -44,7 +47,12 @@ def main(argv: list[str] | None = None) -> int:
         for robot, seed in runs:
             bar.set_description(f"{robot} seed {seed}")
             report = run_scenario(
-                robot, "recycling", "sort_all", physics=not args.kinematic, seed=seed
+                robot,
+                "recycling",
+                "sort_all",
+                physics=not args.kinematic,
+                seed=seed,
+                model=args.model,
             )
             reports.append(report.to_dict())
             per_can = report.wall_time / max(1, report.total)

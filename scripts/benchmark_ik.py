@@ -5,6 +5,11 @@ pose is reachable. The reference configuration is the arm's live (home) state.
 
     uv run python scripts/benchmark_ik.py                  # all arms
     uv run python scripts/benchmark_ik.py --arms ur5e franka --poses 2000 --repeat 3
+    uv run python scripts/benchmark_ik.py --model builtin  # the built-in UR5e, Panda, iiwa 14
+
+``--model`` picks the UR5e, Panda and iiwa 14 models (``auto``: the Menagerie when available,
+else built-in); the Gen3 and xArm 7 exist only in the Menagerie and are left out under
+``--model builtin``.
 
 With ``--repeat R`` the timing pass is run R times and the lowest median is reported
 (other processes on a shared machine only ever make calls slower).
@@ -17,7 +22,6 @@ import os
 import time
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from mj_manipulator.arms import (
@@ -31,6 +35,7 @@ from mj_manipulator.arms import (
 from mj_manipulator.core.transforms import rotation_log
 from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_file
+from mj_manipulator.world.model_source import model_spec
 
 
 @dataclass
@@ -38,7 +43,7 @@ class Case:
     """One benchmark line: how to build the arm and what it must reach."""
 
     label: str
-    build: object
+    build: object  # model choice -> Arm
     target_us: float
     target_success: float
     pos_tol: float
@@ -46,39 +51,41 @@ class Case:
     poses: int
 
 
-def _panda():
-    spec = mujoco.MjSpec.from_file(str(menagerie_file("franka_emika_panda", "scene.xml")))
+def _panda(model: str):
+    spec = model_spec("franka_emika_panda", model)
     add_franka_ee_site(spec)
     return create_franka_arm(Environment(spec))
+
+
+#: Arms that also have a built-in model (the others are Menagerie only).
+BUILTIN_ARMS = ("ur5e", "franka", "iiwa14")
 
 
 CASES = {
     "ur5e": Case(
         "UR5e EAIK",
-        lambda: create_ur5e_arm(
-            Environment(menagerie_file("universal_robots_ur5e", "scene.xml"))
-        ),
+        lambda model: create_ur5e_arm(Environment(model_spec("universal_robots_ur5e", model))),
         20.0, 1.0, 1e-9, 1e-9, 1000,
     ),
     "franka": Case("Franka EAIK", _panda, 200.0, 0.995, 1e-9, 1e-9, 1000),
     "iiwa14": Case(
         "iiwa14 EAIK",
-        lambda: create_iiwa14_arm(Environment(menagerie_file("kuka_iiwa_14", "scene.xml"))),
+        lambda model: create_iiwa14_arm(Environment(model_spec("kuka_iiwa_14", model))),
         200.0, 0.995, 1e-9, 1e-9, 1000,
     ),
     "xarm7-eaik": Case(
         "xArm7 EAIK",
-        lambda: create_xarm7_arm(Environment(menagerie_file("ufactory_xarm7", "scene.xml"))),
+        lambda _: create_xarm7_arm(Environment(menagerie_file("ufactory_xarm7", "scene.xml"))),
         200.0, 0.995, 1e-9, 1e-9, 1000,
     ),
     "gen3": Case(
         "Gen3 numerical",
-        lambda: create_gen3_arm(Environment(menagerie_file("kinova_gen3", "scene.xml"))),
+        lambda _: create_gen3_arm(Environment(menagerie_file("kinova_gen3", "scene.xml"))),
         float("nan"), 0.99, 1e-5, 1e-4, 200,
     ),
     "xarm7": Case(
         "xArm7 numerical",
-        lambda: create_xarm7_arm(
+        lambda _: create_xarm7_arm(
             Environment(menagerie_file("ufactory_xarm7", "scene.xml")), with_ik="numerical"
         ),
         float("nan"), 0.99, 1e-5, 1e-4, 200,
@@ -103,11 +110,13 @@ def _time_calls(solver, poses, **kwargs) -> np.ndarray:
     return out * 1e6
 
 
-def run_case(key: str, n_poses: int | None, seed: int, repeat: int, check: int) -> None:
-    """Benchmark one arm and print its line."""
+def run_case(
+    key: str, n_poses: int | None, seed: int, repeat: int, check: int, model: str = "auto"
+) -> None:
+    """Benchmark one arm (its model from the source ``model`` selects) and print its line."""
     case = CASES[key]
     t0 = time.perf_counter()
-    arm = case.build()
+    arm = case.build(model)
     build_s = time.perf_counter() - t0
     arm.set_joint_positions(arm.config.home)
     n = n_poses or case.poses
@@ -181,24 +190,29 @@ def _reference_matmul_us(n: int = 2000) -> float:
 def main() -> None:
     """Parse arguments and run the selected cases."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--arms", nargs="+", choices=list(CASES), default=list(CASES))
+    parser.add_argument("--arms", nargs="+", choices=list(CASES), default=None)
+    parser.add_argument("--model", choices=["auto", "menagerie", "builtin"], default="auto")
     parser.add_argument("--poses", type=int, default=None, help="poses per arm")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeat", type=int, default=1, help="timing passes (best median)")
     parser.add_argument("--check", type=int, default=16, help="solutions FK-checked per pose")
     args = parser.parse_args()
+    arms = args.arms or (list(BUILTIN_ARMS) if args.model == "builtin" else list(CASES))
+    if args.model == "builtin" and set(arms) - set(BUILTIN_ARMS):
+        parser.error(f"--model builtin: only {', '.join(BUILTIN_ARMS)} have built-in models")
+    print(f"models: {args.model}")
     print(
         f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; "
         f"calibration: 4x4 matmul {_reference_matmul_us():.2f} us"
     )
-    if not os.environ.get("MENAGERIE_ROOT"):
+    if not os.environ.get("MENAGERIE_ROOT") and args.model != "builtin":
         print("note: MENAGERIE_ROOT is not set; models come from the mujoco-menagerie cache")
     print(
         "solve_valid per pose: median / p95; 'nearest-only' = solve_valid(max_solutions=1); "
         "errors are MuJoCo FK of the returned solutions vs the target"
     )
-    for key in args.arms:
-        run_case(key, args.poses, args.seed, args.repeat, args.check)
+    for key in arms:
+        run_case(key, args.poses, args.seed, args.repeat, args.check, args.model)
     print(f"calibration at the end: 4x4 matmul {_reference_matmul_us():.2f} us")
 
 

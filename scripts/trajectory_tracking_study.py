@@ -18,7 +18,7 @@ Per joint and overall it reports:
 
 It also prints what the tracking depends on: velocity feed-forward on/off, gravity
 compensation (share of the arm subtree's mass compensated), the servo gains kp and kd read
-from the Menagerie actuators, their force limits, how many ticks each actuator spent
+from the arm's actuators, their force limits, how many ticks each actuator spent
 saturated, and the explicit-damping number ``kd * timestep / M_jj`` (M_jj: joint inertia at
 home, armature included). MuJoCo's implicit integrators treat the servo damping implicitly
 only while the actuator force is inside its limits; a saturated actuator with a number above
@@ -30,11 +30,12 @@ with the command (solid blue) and the measurement (dashed orange) in rad, then o
 every joint's tracking error in deg (one colour and line style per joint), against time in s;
 a dotted vertical line marks the end of the motion.
 
-Set ``MENAGERIE_ROOT`` to a MuJoCo Menagerie checkout (or let mujoco-menagerie download the
-models).
+``--model`` picks the robot models: ``auto`` (the MuJoCo Menagerie when ``MENAGERIE_ROOT`` or
+the mujoco-menagerie cache has them, else built-in), ``menagerie`` or ``builtin``.
 
     uv run python scripts/trajectory_tracking_study.py --robot franka
     uv run python scripts/trajectory_tracking_study.py --robot iiwa14 --seed 3 --out out/
+    uv run python scripts/trajectory_tracking_study.py --robot ur5e --model builtin
 """
 
 from __future__ import annotations
@@ -113,9 +114,9 @@ class ServoSetup:
 
 
 # ---------------------------------------------------------------------------- setup
-def build_robot(name: str, seed: int, timestep: float | None = None):
+def build_robot(name: str, seed: int, timestep: float | None = None, model: str = "auto"):
     """Build a bundled robot by name with an empty worktop (optionally another timestep)."""
-    robot = build_named_robot(name, {"objects": {}, "fixtures": {}}, seed=seed)
+    robot = build_named_robot(name, {"objects": {}, "fixtures": {}}, seed=seed, model=model)
     if timestep is not None:
         robot.env.model.opt.timestep = timestep
     return robot
@@ -462,12 +463,13 @@ def main(argv: list[str] | None = None) -> int:
         "--timestep", type=float, default=None, help="s; override the physics timestep"
     )
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    parser.add_argument("--model", choices=["auto", "menagerie", "builtin"], default="auto")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     if args.moves < 1:
         parser.error("--moves must be >= 1")
 
-    robot = build_robot(args.robot, args.seed, args.timestep)
+    robot = build_robot(args.robot, args.seed, args.timestep, args.model)
     arm_name = next(iter(robot.arms))
     joint_names = list(robot.arms[arm_name].config.joint_names)
     setup = servo_setup(robot, arm_name)
@@ -478,8 +480,10 @@ def main(argv: list[str] | None = None) -> int:
     log = record_execution(robot, arm_name, trajectories, feedforward=feedforward)
     stats = analyse(log)
 
-    suffix = ("" if feedforward else "_noff") + (
-        "" if args.timestep is None else f"_dt{1000 * args.timestep:g}ms"
+    suffix = (
+        ("" if args.model == "auto" else f"_{args.model}")
+        + ("" if feedforward else "_noff")
+        + ("" if args.timestep is None else f"_dt{1000 * args.timestep:g}ms")
     )
     csv_path = args.out / f"tracking_{args.robot}{suffix}.csv"
     write_csv(csv_path, log, joint_names)

@@ -15,6 +15,11 @@ qpos = 0, ``mj_forward``; re-measured by ``tests/test_tsr_hands.py``):
   links reach further forward (z ≈ 0.100 at |x| = 0.035, 0.106 at |x| = 0.040), so wide
   objects need extra palm clearance;
 * closing moves the pads forward: at full close the pad centre is at z ≈ 0.148 (+0.013).
+
+The built-in 2F-85-class gripper (:mod:`mj_manipulator.world.models.robotiq_2f85`) keeps
+these numbers (same root body, palm, pads and opening axis), so the constants, the
+``robotiq_2f85`` hand template, :func:`attach_robotiq_2f85` (``model=``), the grip-force fix and
+:class:`RobotiqGripper` (which picks the matching linkage table) serve both models.
 """
 
 from __future__ import annotations

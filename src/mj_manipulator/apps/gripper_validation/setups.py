@@ -101,7 +101,9 @@ def _robotiq_2f85_spec(model: str) -> Callable[[], mujoco.MjSpec]:
     return lambda: robotiq.load_robotiq_2f85_spec(model=model)
 
 
-def _franka_setup(name: str, model: str, **pads: tuple[str, ...]) -> GripperSetup:
+def _franka_setup(
+    name: str, model: str, pads: tuple[tuple[str, ...], tuple[str, ...]] = ((), ())
+) -> GripperSetup:
     return GripperSetup(
         name=name,
         hand_type="franka",
@@ -115,7 +117,8 @@ def _franka_setup(name: str, model: str, **pads: tuple[str, ...]) -> GripperSetu
             "finger_joint1": franka.FRANKA_FINGER_TRAVEL,
             "finger_joint2": franka.FRANKA_FINGER_TRAVEL,
         },
-        **pads,
+        left_pad_geoms=pads[0],
+        right_pad_geoms=pads[1],
     )
 
 
@@ -139,10 +142,10 @@ def _open(table: np.ndarray, joints: tuple[str, ...]) -> dict[str, float]:
 
 
 #: The built-in Franka fingers are boxes too: only the fingertip pad boxes are the pads.
-_BUILTIN_FRANKA_PADS = {
-    f"{side}_pad_geoms": tuple(f"{side}_finger_pad{k}" for k in range(1, 6))
-    for side in ("left", "right")
-}
+_BUILTIN_FRANKA_PADS = (
+    tuple(f"left_finger_pad{k}" for k in range(1, 6)),
+    tuple(f"right_finger_pad{k}" for k in range(1, 6)),
+)
 
 #: Menagerie models (``franka``, ``robotiq_2f85``) and the built-in ones (``*_builtin``).
 _SETUPS: dict[str, GripperSetup] = {
@@ -152,7 +155,7 @@ _SETUPS: dict[str, GripperSetup] = {
         "menagerie",
         _open(ROBOTIQ_2F85_TRAJECTORY, ROBOTIQ_2F85_TRAJECTORY_JOINTS),
     ),
-    "franka_builtin": _franka_setup("franka_builtin", "builtin", **_BUILTIN_FRANKA_PADS),
+    "franka_builtin": _franka_setup("franka_builtin", "builtin", _BUILTIN_FRANKA_PADS),
     "robotiq_2f85_builtin": _robotiq_2f85_setup(
         "robotiq_2f85_builtin",
         "builtin",

@@ -16,8 +16,9 @@ on fresh contexts (the machine may be shared: the table shows every round and th
     uv run python scripts/bench_execution.py --part carry --seeds 5
     uv run python scripts/bench_execution.py --part ticks --rounds 3
 
-Set ``MENAGERIE_ROOT`` to a MuJoCo Menagerie checkout (or let mujoco-menagerie download the
-models). Progress bars go to stderr when it is a terminal.
+``--model`` picks the robot models (``auto``: the MuJoCo Menagerie when ``MENAGERIE_ROOT`` or
+the mujoco-menagerie cache has them, else built-in; ``menagerie``; ``builtin``). Progress bars
+go to stderr when it is a terminal.
 
 Diagnosis flags (not the shipped setup): ``--palm-clearance M`` overrides the grasp templates'
 palm clearance, ``--timestep S`` the physics timestep; docs/execution.md explains why.
@@ -43,7 +44,7 @@ from mj_manipulator.skills import primitives
 #: Progress bars go to stderr and switch themselves off when it is not a terminal.
 PROGRESS = {"file": sys.stderr, "disable": None, "leave": False}
 #: The bundled robots (``mj_manipulator.apps.robots``) and the gripper each one carries.
-GRIPPERS = {"franka": "Franka hand", "iiwa14": "Robotiq 2F-85"}
+GRIPPERS = {"franka": "Franka hand", "iiwa14": "Robotiq 2F-85", "ur5e": "Robotiq 2F-85"}
 CAN_SCENE = {"objects": {"can": 1}, "fixtures": {}}
 #: Largest allowed change of the can's position in the hand frame (m).
 SLIP_LIMIT = 0.005
@@ -51,9 +52,9 @@ SLIP_LIMIT = 0.005
 MIN_PATH_LENGTH = 0.5
 
 
-def build_robot(name: str, seed: int, timestep: float | None = None):
+def build_robot(name: str, seed: int, timestep: float | None = None, model: str = "auto"):
     """Build a bundled robot with one can on the worktop (optionally another physics timestep)."""
-    robot = build_named_robot(name, CAN_SCENE, seed=seed)
+    robot = build_named_robot(name, CAN_SCENE, seed=seed, model=model)
     if timestep is not None:
         robot.env.model.opt.timestep = timestep
     return robot
@@ -234,6 +235,7 @@ def run_carry(
     distance: float,
     palm_clearance: float | None = None,
     timestep: float | None = None,
+    model: str = "auto",
 ) -> list[CarryTrial]:
     """Carry trials for every robot and seed; prints one row per trial."""
     trials = []
@@ -242,7 +244,7 @@ def run_carry(
         f"{'rot deg':>8}{'path m':>8}{'v m/s':>7}{'p95 wall':>9}{'p95 cpu':>8}  note"
     )
     for name in names:
-        robot = build_robot(name, seeds[0], timestep)
+        robot = build_robot(name, seeds[0], timestep, model)
         for seed in tqdm(seeds, desc=f"carry {name}", unit="seed", **PROGRESS):
             trial = carry_trial(robot, name, seed, distance, palm_clearance)
             trials.append(trial)
@@ -320,7 +322,11 @@ def _tick_trajectories(robot, arm_name: str) -> list:
 
 
 def run_ticks(
-    names: list[str], rounds: int, repeats: int = 3, timestep: float | None = None
+    names: list[str],
+    rounds: int,
+    repeats: int = 3,
+    timestep: float | None = None,
+    model: str = "auto",
 ) -> list[TickSummary]:
     """Tick cost in physics and kinematic mode for every robot, ``rounds`` fresh contexts each.
 
@@ -328,7 +334,7 @@ def run_ticks(
     """
     summaries = []
     for name in names:
-        robot = build_robot(name, 0, timestep)
+        robot = build_robot(name, 0, timestep, model)
         arm_name = next(iter(robot.arms))
         trajectories = _tick_trajectories(robot, arm_name)
         for physics in (True, False):
@@ -406,6 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--timestep", type=float, default=None, help="s; override the physics timestep (diagnosis)"
     )
+    parser.add_argument("--model", choices=["auto", "menagerie", "builtin"], default="auto")
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.rounds < 1:
         parser.error("--seeds and --rounds must be >= 1")
@@ -413,17 +420,19 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--carry-distance must be > 0")
     logging.basicConfig(level=logging.ERROR)
     names = list(GRIPPERS) if args.robot == "all" else [args.robot]
-    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; models {args.model}")
 
     if args.part in ("all", "carry"):
         t0 = time.perf_counter()
         seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-        trials = run_carry(names, seeds, args.carry_distance, args.palm_clearance, args.timestep)
+        trials = run_carry(
+            names, seeds, args.carry_distance, args.palm_clearance, args.timestep, args.model
+        )
         print(summarise_carry(trials, names))
         print(f"carry test took {time.perf_counter() - t0:.0f} s wall")
     summaries: list[TickSummary] = []
     if args.part in ("all", "ticks"):
-        summaries += run_ticks(names, args.rounds, timestep=args.timestep)
+        summaries += run_ticks(names, args.rounds, timestep=args.timestep, model=args.model)
     if args.part in ("all", "carry"):
         summaries += carry_tick_summaries(trials, names)
     if summaries:

@@ -65,7 +65,11 @@ def test_a_hanging_connection_is_abandoned_at_the_timeout(offline, monkeypatch):
     """A silently dropped connection (or a DNS lookup that hangs) counts as unreachable."""
     import time
 
-    monkeypatch.setattr(offline.socket, "create_connection", lambda *a, **k: time.sleep(3))
+    def hang(*args, **kwargs):
+        time.sleep(3)
+        raise OSError("timed out")
+
+    monkeypatch.setattr(offline.socket, "create_connection", hang)
     t0 = time.perf_counter()
     assert not offline._connects("example.org", 443, 0.2)
     assert time.perf_counter() - t0 < 0.5

@@ -138,6 +138,12 @@ PAD_STIFFNESS = 1.0
 #: Pad friction (sliding, torsional, rolling): the values ``load_robotiq_2f85_spec`` gives
 #: the Menagerie pads.
 PAD_FRICTION = (1.5, 0.05, 0.0001)
+#: Pad contact time constant and damping ratio. The Menagerie's 4 ms (twice the 2 ms
+#: timestep) makes these light pads on their sprung pivots chatter under a 140 N squeeze:
+#: carrying a can at full speed on the iiwa 14 (``scripts/bench_execution.py --part carry``)
+#: kept it in 10 of 20 seeds at 4 ms, 17/20 at 6 ms, 20/20 at 8 ms (6.6 mm worst shift) and
+#: at 10 ms, and 20/20 at 4 ms with a 1 ms timestep.
+PAD_SOLREF = (0.008, 1.0)
 
 
 def _side(sign: int) -> tuple[Link, ...]:
@@ -203,7 +209,7 @@ def _tune(spec: mujoco.MjSpec) -> None:
         for k in (1, 2):
             geom = spec.geom(f"{side}_pad{k}")
             geom.friction = np.array(PAD_FRICTION)
-            geom.solref = np.array([0.004, 1.0])
+            geom.solref = np.array(PAD_SOLREF)
             geom.solimp = np.array([0.95, 0.99, 0.001, 0.5, 2.0])
             geom.priority = 1
 

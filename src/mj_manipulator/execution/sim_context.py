@@ -233,6 +233,16 @@ class SimContext:
         """Stop calling a hook registered with :meth:`add_tick_hook`."""
         self._tick_hooks.remove(hook)
 
+    def add_trajectory_listener(self, listener: Callable[[str, Any], None]) -> None:
+        """Call ``listener(name, trajectory)`` as each trajectory ``execute`` runs is about
+        to start on arm/entity ``name`` (in the thread that called ``execute``); for viewers
+        that preview the path. A listener that raises is logged and ignored."""
+        self._trajectories.add_listener(listener)
+
+    def remove_trajectory_listener(self, listener: Callable[[str, Any], None]) -> None:
+        """Stop calling a listener registered with :meth:`add_trajectory_listener`."""
+        self._trajectories.remove_listener(listener)
+
     # ------------------------------------------------------------------ the loop
     def tick(self) -> None:
         """Advance one control period: run tasks, command every joint, step the world."""

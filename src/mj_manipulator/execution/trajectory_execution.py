@@ -10,7 +10,8 @@ reported as ``FAILED`` with the planner's message and nothing moves.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+import logging
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any, Protocol
 
 import numpy as np
@@ -19,6 +20,11 @@ from mj_manipulator.core.results import ExecutionResult, ExecutionStatus
 from mj_manipulator.execution.ownership import OwnerLevel
 from mj_manipulator.execution.tasks import TaskGenerator, TaskHandle
 from mj_manipulator.trajectory.retiming import RetimingError
+
+logger = logging.getLogger(__name__)
+
+#: Called as ``listener(name, trajectory)`` just before a trajectory starts on ``name``.
+TrajectoryListener = Callable[[str, Any], None]
 
 
 class TrajectoryHost(Protocol):
@@ -109,6 +115,26 @@ class TrajectoryExecution:
     def __init__(self, host: TrajectoryHost, dofs: Mapping[str, int]) -> None:
         self._host = host
         self._dofs = dict(dofs)
+        self._listeners: list[TrajectoryListener] = []
+
+    def add_listener(self, listener: TrajectoryListener) -> None:
+        """Call ``listener(name, trajectory)`` before each trajectory starts (viewers, logs)."""
+        if not callable(listener):
+            raise TypeError(f"listener must be callable, got {type(listener).__name__}")
+        self._listeners.append(listener)
+
+    def remove_listener(self, listener: TrajectoryListener) -> None:
+        """Stop calling ``listener``; one that was never added is ignored."""
+        if listener in self._listeners:
+            self._listeners.remove(listener)
+
+    def _notify(self, name: str, traj: Any) -> None:
+        """Tell every listener; one that raises is logged and never stops the motion."""
+        for listener in list(self._listeners):
+            try:
+                listener(name, traj)
+            except Exception:
+                logger.exception("trajectory listener %r raised", listener)
 
     def execute(
         self, item: Any, *, arm: str | None = None, timeout: float | None = None
@@ -129,6 +155,7 @@ class TrajectoryExecution:
         last = ExecutionResult(ExecutionStatus.SUCCEEDED)
         for traj in trajectories:
             name = self._target(traj)
+            self._notify(name, traj)
             handle = self._host.submit(self._task(name, traj), [name], label=f"trajectory:{name}")
             last = self._host.run(handle, timeout)
             if not last.success:

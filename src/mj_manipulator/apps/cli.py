@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
 import time
@@ -31,7 +32,20 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--scenario", help="scenario name (see --list-scenarios) or a .py path")
     parser.add_argument("--list-scenarios", action="store_true", help="list scenarios and exit")
     parser.add_argument("--kinematic", action="store_true", help="kinematic mode (no physics)")
-    parser.add_argument("--viewer", default="none", choices=["none", "mujoco"])
+    parser.add_argument(
+        "--viewer",
+        default="none",
+        choices=["none", "mujoco", "web"],
+        help="mujoco: desktop window (needs a display); web: browser UI (see docs/web-ui.md)",
+    )
+    parser.add_argument("--port", type=int, default=8080, help="web viewer port (or next free)")
+    parser.add_argument(
+        "--host", default="127.0.0.1", help="web viewer address (0.0.0.0: every interface)"
+    )
+    parser.add_argument("--realtime", action="store_true", help="--run at wall-clock speed")
+    parser.add_argument(
+        "--record-dir", default=".", metavar="DIR", help="folder for web teleop recordings"
+    )
     parser.add_argument("--run", metavar="FUNCTION", help="run a scenario function headless")
     parser.add_argument("--seed", type=int, default=None, help="seed for layout and planning")
     parser.add_argument("--report", metavar="PATH", help="write the run summary as JSON")
@@ -65,12 +79,16 @@ def run_scenario(
     seed: int | None = None,
     viewer: str = "none",
     progress: TextIO | None = None,
+    realtime: bool = False,
+    web: Any | None = None,
 ) -> Any:
     """Build a robot, run one scenario function to the end and judge the result (RunReport).
 
     With ``progress`` (a text stream) a line is printed there as each place finishes, e.g.
     ``placed can_2 in yellow_tote_0 (3/5, 5.2 s)`` (objects placed so far of the scene's
-    graspable objects, wall time since the robot was built).
+    graspable objects, wall time since the robot was built). ``viewer="web"`` serves the
+    run in a browser (``web``: a ``WebViewerConfig``; the address goes to ``progress``);
+    ``realtime`` paces the run to wall-clock time.
     """
     from mj_manipulator.scenarios import load_scenario
     from mj_manipulator.skills.run_report import RunReport, failures_of, judge_scene
@@ -91,7 +109,11 @@ def run_scenario(
         printer = PlacementPrinter(total, progress)
         robot.add_result_listener(printer)
     result, error = None, None
-    with robot.session(physics=physics, viewer=viewer) as ctx:
+    session_viewer = None if viewer == "web" else viewer
+    with (
+        robot.session(physics=physics, viewer=session_viewer, realtime=realtime) as ctx,
+        _web_viewer(ctx, robot, viewer == "web", web, progress),
+    ):
         sim0 = ctx.time
         try:
             result = scenario.bind(robot)[function]()
@@ -120,6 +142,25 @@ def run_scenario(
     )
 
 
+def _web_config(args: argparse.Namespace) -> Any:
+    from mj_manipulator.apps.web import config_from_args
+
+    return config_from_args(args)
+
+
+@contextlib.contextmanager
+def _web_viewer(ctx: Any, robot: Any, enabled: bool, config: Any, out: TextIO | None):
+    """Serve ``ctx`` in a browser for the duration of the block (when ``enabled``)."""
+    if not enabled:
+        yield None
+        return
+    from mj_manipulator.apps.web import WebViewer
+
+    with WebViewer(ctx, robot=robot, config=config) as viewer:
+        print(f"web viewer: {viewer.url}", file=out or sys.stdout, flush=True)
+        yield viewer
+
+
 def run_headless(args: argparse.Namespace) -> int:
     """Run ``--run FUNCTION`` of ``--scenario`` to the end; print (and write) the report."""
     try:
@@ -131,6 +172,8 @@ def run_headless(args: argparse.Namespace) -> int:
             seed=args.seed,
             viewer=args.viewer,
             progress=sys.stdout,
+            realtime=args.realtime,
+            web=_web_config(args) if args.viewer == "web" else None,
         )
     except (ValueError, ImportError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -75,16 +75,23 @@ def run_console(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario) if args.scenario else None
     robot = build_robot(args.robot, scenario, seed=args.seed)
     physics = not args.kinematic
-    with robot.session(physics=physics, viewer=args.viewer, realtime=True) as ctx:
+    viewer = getattr(args, "viewer", "none")
+    session_viewer = None if viewer == "web" else viewer
+    with robot.session(physics=physics, viewer=session_viewer, realtime=True) as ctx:
         ctx.start_background(realtime=True)
         namespace = build_namespace(robot, ctx, scenario)
         functions = scenario.bind(robot) if scenario is not None else {}
+        web = _start_web_viewer(args, ctx, robot, functions) if viewer == "web" else None
+        if web is not None:
+            namespace["viewer"] = web
         banner = _BANNER.format(
             robot=args.robot,
             scenario=scenario.name if scenario else "(none)",
             mode="physics" if physics else "kinematic",
             functions=_describe(functions),
         )
+        if web is not None:
+            banner += f"\nweb viewer: {web.url}   (viewer: the WebViewer)"
         try:
             from IPython.terminal.embed import InteractiveShellEmbed
         except ImportError:
@@ -94,5 +101,14 @@ def run_console(args: argparse.Namespace) -> int:
         else:
             shell = InteractiveShellEmbed(banner1=banner, user_ns=namespace)
             shell()
+        if web is not None:
+            web.close()
         ctx.stop_background()
     return 0
+
+
+def _start_web_viewer(args: argparse.Namespace, ctx: Any, robot: Any, functions: dict) -> Any:
+    """The browser UI of the console session, with the scenario functions as task buttons."""
+    from mj_manipulator.apps.web import WebViewer, config_from_args
+
+    return WebViewer(ctx, robot=robot, tasks=functions, config=config_from_args(args)).start()

@@ -22,7 +22,15 @@ from mj_manipulator.apps.web.server import (
     ViewerStats,
     WebViewer,
     WebViewerConfig,
+    config_from_args,
     start_web_viewer,
 )
 
-__all__ = ["SceneMirror", "ViewerStats", "WebViewer", "WebViewerConfig", "start_web_viewer"]
+__all__ = [
+    "SceneMirror",
+    "ViewerStats",
+    "WebViewer",
+    "WebViewerConfig",
+    "config_from_args",
+    "start_web_viewer",
+]

@@ -61,7 +61,8 @@ class WebViewerConfig:
 class ViewerStats:
     """Counters of the viewer thread (for benchmarks and tests)."""
 
-    frames: int = 0
+    frames: int = 0  # frames pushed (something was new)
+    pose_frames: int = 0  # frames that moved at least one body
     bodies_sent: int = 0
     push_seconds: list[float] = field(default_factory=list)
 
@@ -121,8 +122,11 @@ class WebViewer:
         self.mirror = SceneMirror(server.scene, ctx.model, snapshot, env=env, grid=cfg.grid)
         self.kinematics = ViewerKinematics(ctx.model)
         gui = server.gui
+        gui.configure_theme(control_width="large", show_share_button=False)
         self.safety = SafetyPanel(gui, ctx, on_estop=self.request_status)
-        self.runner = TaskRunner(busy_reason=self._task_refusal, on_change=self.request_status)
+        self.runner = TaskRunner(
+            busy_reason=self._task_refusal, on_change=self.request_status, exclusive=ctx.paused
+        )
         self.drivers = {
             name: TeleopDriver(ctx, arm)
             for name, arm in ctx.arms.items()
@@ -241,8 +245,8 @@ class WebViewer:
         ]
         centre = np.mean(bases, axis=0) if bases else np.zeros(3)
         camera = self.server.initial_camera  # type: ignore[union-attr]
-        camera.look_at = tuple(centre + np.array([0.35, 0.0, 0.3]))
-        camera.position = tuple(centre + np.array([1.65, -1.25, 1.05]))
+        camera.look_at = tuple(centre + np.array([0.4, 0.1, 0.15]))
+        camera.position = tuple(centre + np.array([1.45, -1.0, 0.85]))
         camera.up = (0.0, 0.0, 1.0)
 
     def _run(self) -> None:
@@ -281,7 +285,9 @@ class WebViewer:
         snapshot = self.buffer.snapshot()
         self._last_version = snapshot.version
         with server.atomic():
-            self.stats.bodies_sent += self.mirror.update(snapshot)
+            moved = self.mirror.update(snapshot)
+            self.stats.bodies_sent += moved
+            self.stats.pose_frames += moved > 0
             self.preview.draw(snapshot.qpos)
             if self.teleop is not None:
                 self.teleop.refresh(snapshot.qpos)
@@ -312,6 +318,16 @@ class WebViewer:
             )
         )
         self.tasks.refresh()
+
+
+def config_from_args(args: Any) -> WebViewerConfig:
+    """The config of the CLI flags ``--host``, ``--port`` and ``--record-dir`` (if present)."""
+    defaults = WebViewerConfig()
+    return WebViewerConfig(
+        host=getattr(args, "host", defaults.host),
+        port=getattr(args, "port", defaults.port),
+        record_dir=getattr(args, "record_dir", defaults.record_dir),
+    )
 
 
 def start_web_viewer(

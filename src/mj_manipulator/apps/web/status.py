@@ -29,7 +29,7 @@ def owner_text(ctx: Any, name: str) -> str:
         return "idle"
     token = owner.token
     label = getattr(token, "name", None)
-    what = label if isinstance(label, str) else type(token).__name__
+    what = label if isinstance(label, str) and label != name else type(token).__name__
     return f"{owner.level.name} ({what})"
 
 
@@ -148,12 +148,12 @@ class SafetyPanel:
         self.ctx = ctx
         self._on_estop = on_estop
         self.estop_button = gui.add_button(
-            "E-STOP", color="red", icon="hand-stop", hint="stop every motion now", order=0
+            "E-STOP", color="red", icon="hand-stop", hint="stop every motion now"
         )
         self.clear_button = gui.add_button(
-            "Clear E-stop", color="gray", hint="accept new motions again", order=1
+            "Clear E-stop", color="gray", hint="accept new motions again"
         )
-        self.status = gui.add_markdown("", order=2)
+        self.status = gui.add_markdown("")
         self.estop_button.on_click(lambda _event: self.estop("browser E-STOP"))
         self.clear_button.on_click(lambda _event: self.clear())
         self.estop_times: list[float] = []

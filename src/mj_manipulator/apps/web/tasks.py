@@ -1,14 +1,17 @@
 """Task buttons: scenario functions (and any callables) run one at a time on a worker thread.
 
 A click never blocks the browser: :meth:`TaskRunner.run` starts the function on its own
-thread and returns at once. While one runs a second click is refused with a message, and
-the panel shows which task runs, for how long, and how the last one ended (its return
-value, or the exception it raised). The trajectory each task executes is previewed by
+thread and returns at once. The task owns the simulation while it runs (``exclusive``,
+``ctx.paused`` in the viewer: the background loop waits, as for a console command, and the
+task's motions tick the loop themselves, at wall-clock pace when the context is realtime).
+While one runs a second click is refused with a message, and the panel shows which task
+runs, for how long, and how the last one ended (its return value, or the exception). The trajectory each task executes is previewed by
 :class:`~.trace.TrajectoryPreview`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -58,7 +61,8 @@ class TaskRunner:
     """Runs at most one task at a time on a worker thread.
 
     ``busy_reason`` (optional) returns why no task may start now (e.g. teleop is on) or
-    None. ``on_change`` is called after a task starts and after it ends.
+    None. ``on_change`` is called after a task starts and after it ends. ``exclusive``
+    (optional) returns a context manager each task runs inside (e.g. ``ctx.paused``).
     """
 
     def __init__(
@@ -66,7 +70,9 @@ class TaskRunner:
         *,
         busy_reason: Callable[[], str | None] | None = None,
         on_change: Callable[[], None] | None = None,
+        exclusive: Callable[[], contextlib.AbstractContextManager[Any]] | None = None,
     ) -> None:
+        self._exclusive = exclusive or contextlib.nullcontext
         self._lock = threading.Lock()
         self._busy_reason = busy_reason
         self._on_change = on_change
@@ -101,7 +107,8 @@ class TaskRunner:
 
     def _work(self, record: TaskRecord, function: Callable[[], Any]) -> None:
         try:
-            record.result = function()
+            with self._exclusive():
+                record.result = function()
         except Exception as exc:
             record.error = f"{type(exc).__name__}: {exc}"
             logger.exception("web task %s raised", record.name)

@@ -208,6 +208,7 @@ class TeleopPanel:
         ee = self.kinematics.ee_pose(driver.arm, qpos)
         pos, quat = pose_to_pos_quat(ee)
         far = np.linalg.norm(np.asarray(self.gizmo.position) - pos) > FOLLOW_TOLERANCE
-        if far or np.max(np.abs(np.asarray(self.gizmo.wxyz) - quat)) > 1e-3:
+        turned = 1.0 - abs(float(np.dot(np.asarray(self.gizmo.wxyz), quat))) > 1e-7
+        if far or turned:
             self.gizmo.position = pos
             self.gizmo.wxyz = quat

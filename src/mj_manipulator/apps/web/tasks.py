@@ -5,8 +5,8 @@ thread and returns at once. The task owns the simulation while it runs (``exclus
 ``ctx.paused`` in the viewer: the background loop waits, as for a console command, and the
 task's motions tick the loop themselves, at wall-clock pace when the context is realtime).
 While one runs a second click is refused with a message, and the panel shows which task
-runs, for how long, and how the last one ended (its return value, or the exception). The trajectory each task executes is previewed by
-:class:`~.trace.TrajectoryPreview`.
+runs, for how long, and how the last one ended (its return value, or the exception).
+The trajectory each task executes is previewed by :class:`~.trace.TrajectoryPreview`.
 """
 
 from __future__ import annotations

@@ -120,6 +120,26 @@ def geom_mesh(model: mujoco.MjModel, geom: int) -> Triangles | None:
     return None
 
 
+def simplify_mesh(vertices: np.ndarray, faces: np.ndarray, cell: float) -> Triangles:
+    """Fewer triangles by vertex clustering: vertices in one ``cell``-sized grid cube merge
+    (at their mean), and triangles that collapse or repeat are dropped. Winding is kept."""
+    vertices = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if not cell > 0 or len(vertices) == 0:
+        return vertices, faces
+    keys = np.floor(vertices / cell).astype(np.int64)
+    _, inverse = np.unique(keys, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    counts = np.bincount(inverse)
+    merged = np.zeros((len(counts), 3))
+    np.add.at(merged, inverse, vertices)
+    merged /= counts[:, None]
+    tri = inverse[faces]
+    tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])]
+    _, first = np.unique(np.sort(tri, axis=1), axis=0, return_index=True)
+    return merged, tri[np.sort(first)]
+
+
 def geom_rgba(model: mujoco.MjModel, geom: int) -> np.ndarray:
     """RGBA (0-1) a geom is rendered with: its material's unless it sets its own."""
     rgba = np.asarray(model.geom_rgba[geom], dtype=float)

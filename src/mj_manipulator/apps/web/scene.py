@@ -18,7 +18,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mj_manipulator.apps.web.geometry import geom_local_pose, geom_look, geom_mesh, visible_geoms
+from mj_manipulator.apps.web.geometry import (
+    geom_local_pose,
+    geom_look,
+    geom_mesh,
+    simplify_mesh,
+    visible_geoms,
+)
 from mj_manipulator.apps.web.pose_buffer import PoseSnapshot
 
 logger = logging.getLogger(__name__)
@@ -60,15 +66,20 @@ def add_geom_mesh(
     opacity: float | None = None,
     position: np.ndarray | None = None,
     wxyz: np.ndarray | None = None,
+    shadows: bool = True,
+    mesh_cell: float = 0.0,
 ) -> Any | None:
     """Add one geom's mesh as a viser node; None for geom types that are not drawn.
 
     Colour and opacity default to the model's; the pose defaults to the geom's pose in
-    its body frame (so the node belongs under the body's frame).
+    its body frame (so the node belongs under the body's frame). ``mesh_cell`` > 0 merges
+    mesh vertices closer than about that (m) (see :func:`~.geometry.simplify_mesh`).
     """
     triangles = geom_mesh(model, geom)
     if triangles is None:
         return None
+    if mesh_cell > 0 and int(model.geom_type[geom]) == mujoco.mjtGeom.mjGEOM_MESH:
+        triangles = simplify_mesh(*triangles, mesh_cell)
     look = geom_look(model, geom)
     local_pos, local_quat = geom_local_pose(model, geom)
     alpha = look.opacity if opacity is None else opacity
@@ -84,6 +95,8 @@ def add_geom_mesh(
         side="double" if kind == mujoco.mjtGeom.mjGEOM_PLANE else "front",
         position=local_pos if position is None else position,
         wxyz=local_quat if wxyz is None else wxyz,
+        cast_shadow=shadows,
+        receive_shadow=shadows,
     )
 
 
@@ -92,7 +105,9 @@ class SceneMirror:
 
     ``scene`` is a viser ``SceneApi`` (``server.scene``); ``env`` (optional) is the
     :class:`~mj_manipulator.world.environment.Environment` whose pool objects are shown
-    only while active. Call :meth:`update` from one thread (the viewer's).
+    only while active; ``shadows`` lets meshes cast and receive shadows (each costs a
+    render pass: turn them off for software rendering); ``mesh_cell`` (m) simplifies
+    meshes for slow clients. Call :meth:`update` from one thread (the viewer's).
     """
 
     def __init__(
@@ -104,6 +119,8 @@ class SceneMirror:
         env: Any | None = None,
         root: str = "/mj",
         grid: bool = True,
+        shadows: bool = True,
+        mesh_cell: float = 0.0,
     ) -> None:
         self.scene = scene
         self.model = model
@@ -122,7 +139,8 @@ class SceneMirror:
                 wxyz=snapshot.xquat[body],
             )
             for g in geoms:
-                handle = add_geom_mesh(scene, geom_node_name(root, body, g), model, g)
+                name = geom_node_name(root, body, g)
+                handle = add_geom_mesh(scene, name, model, g, shadows=shadows, mesh_cell=mesh_cell)
                 if handle is not None:
                     self.geoms[g] = handle
         moving = moving_bodies(model)
@@ -132,7 +150,11 @@ class SceneMirror:
         self._objects = self._object_bodies(env)
         self._visible: dict[str, bool] = {}
         self.grid = (
-            scene.add_grid(GRID_NAME, 6.0, 6.0, cell_size=0.1, section_size=1.0) if grid else None
+            scene.add_grid(
+                GRID_NAME, 6.0, 6.0, cell_size=0.1, section_size=1.0, position=(0, 0, 0.001)
+            )
+            if grid
+            else None
         )
         self._contacts: Any | None = None
         self.show_contacts = False

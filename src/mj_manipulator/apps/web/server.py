@@ -48,6 +48,11 @@ class WebViewerConfig:
     status_rate_hz: float = 5.0
     record_dir: str | Path = "."
     grid: bool = True
+    #: Meshes cast and receive shadows (an extra render pass; slow in software WebGL).
+    shadows: bool = False
+    #: Merge mesh vertices closer than this (m) to send fewer triangles (0: full detail).
+    #: 0.005 roughly thirds the Franka's 136k triangles for software-rendered browsers.
+    mesh_cell: float = 0.0
     title: str = "mj_manipulator"
     jog_seconds: float = 0.5
 
@@ -55,6 +60,7 @@ class WebViewerConfig:
         self.port = check.integer(self.port, "port", minimum=0)
         for name in ("scene_rate_hz", "copy_rate_hz", "status_rate_hz", "jog_seconds"):
             setattr(self, name, check.positive(getattr(self, name), name))
+        self.mesh_cell = check.non_negative(self.mesh_cell, "mesh_cell")
 
 
 @dataclass
@@ -119,7 +125,15 @@ class WebViewer:
         self.server = server
         self._aim_camera(snapshot)
         env = getattr(self.robot, "env", None)
-        self.mirror = SceneMirror(server.scene, ctx.model, snapshot, env=env, grid=cfg.grid)
+        self.mirror = SceneMirror(
+            server.scene,
+            ctx.model,
+            snapshot,
+            env=env,
+            grid=cfg.grid,
+            shadows=cfg.shadows,
+            mesh_cell=cfg.mesh_cell,
+        )
         self.kinematics = ViewerKinematics(ctx.model)
         gui = server.gui
         gui.configure_theme(control_width="large", show_share_button=False)

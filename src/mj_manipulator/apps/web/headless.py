@@ -139,17 +139,17 @@ class HeadlessBrowser:
 
         self._profile = tempfile.TemporaryDirectory(prefix="mj-chromium-")
         self._playwright = sync_playwright().start()
-        self._context = self._playwright.chromium.launch_persistent_context(
+        context = self._playwright.chromium.launch_persistent_context(
             self._profile.name,
             executable_path=self.executable,
             args=list(CHROMIUM_ARGS),
             headless=True,
             viewport=self.viewport,
         )
+        self._context = context
         if self.probe:
-            self._context.add_init_script(PROBE_SCRIPT)
-        pages = self._context.pages
-        self.page = pages[0] if pages else self._context.new_page()
+            context.add_init_script(PROBE_SCRIPT)
+        self.page = context.pages[0] if context.pages else context.new_page()
         return self
 
     def __exit__(self, *exc: object) -> None:

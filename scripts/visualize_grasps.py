@@ -32,7 +32,16 @@ from mj_manipulator.apps.gripper_validation import (
     gripper_setups,
     sample_template_poses,
 )
-from mj_manipulator.core.transforms import pose_inverse, pose_to_pos_quat
+from mj_manipulator.apps.web.geometry import (  # noqa: F401  (the meshes, as before)
+    box_mesh,
+    capsule_mesh,
+    cylinder_mesh,
+    geom_mesh,
+    sphere_mesh,
+)
+from mj_manipulator.apps.web.pose_buffer import PoseBuffer
+from mj_manipulator.apps.web.scene import SceneMirror, body_node_name
+from mj_manipulator.core.transforms import pose_to_pos_quat
 from mj_manipulator.world.menagerie import MenagerieNotFoundError
 from mj_manipulator.world.objects import get_object_type, object_types
 
@@ -42,99 +51,6 @@ FINGER_RGB = (200, 200, 210)
 COLLISION_RGB = (230, 40, 40)
 TOUCHING_RGB = (140, 0, 0)
 OBJECT_RGB = (110, 150, 220)
-
-
-# ---------------------------------------------------------------------------------- meshes
-
-
-def box_mesh(half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and outward-wound triangles of a box with half sizes ``half``."""
-    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
-    faces = np.array(
-        [
-            [0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5],  # -x, +x
-            [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],  # -y, +y
-            [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3],  # -z, +z
-        ]
-    )  # fmt: skip
-    return corners * half, faces
-
-
-def sphere_mesh(
-    radius: float, rings: int = 12, segments: int = 24
-) -> tuple[np.ndarray, np.ndarray]:
-    """A UV sphere."""
-    theta = np.linspace(0.0, np.pi, rings + 1)
-    phi = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
-    t, p = np.meshgrid(theta, phi, indexing="ij")
-    vertices = radius * np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
-    vertices = vertices.reshape(-1, 3)
-    faces = []
-    for i in range(rings):
-        for j in range(segments):
-            a, b = i * segments + j, i * segments + (j + 1) % segments
-            c, d = a + segments, b + segments
-            faces += [[a, c, d], [a, d, b]]
-    return vertices, np.array(faces)
-
-
-def cylinder_mesh(
-    radius: float, half_height: float, segments: int = 32
-) -> tuple[np.ndarray, np.ndarray]:
-    """A closed cylinder along z."""
-    phi = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
-    ring = np.stack([radius * np.cos(phi), radius * np.sin(phi)], -1)
-    bottom = np.column_stack([ring, np.full(segments, -half_height)])
-    top = np.column_stack([ring, np.full(segments, half_height)])
-    vertices = np.vstack([bottom, top, [[0, 0, -half_height], [0, 0, half_height]]])
-    nb, nt = 2 * segments, 2 * segments + 1
-    faces = []
-    for j in range(segments):
-        k = (j + 1) % segments
-        faces += [[j, k, segments + k], [j, segments + k, segments + j]]
-        faces += [[nb, k, j], [nt, segments + j, segments + k]]
-    return vertices, np.array(faces)
-
-
-def capsule_mesh(radius: float, half_length: float) -> tuple[np.ndarray, np.ndarray]:
-    """A capsule along z: a sphere whose upper and lower halves are pushed apart."""
-    vertices, faces = sphere_mesh(radius)
-    vertices = vertices.copy()
-    vertices[:, 2] += np.where(vertices[:, 2] >= 0.0, half_length, -half_length)
-    return vertices, faces
-
-
-def geom_mesh(model: mujoco.MjModel, geom: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """Triangles of one geom in its own frame, or None for planes and height fields."""
-    kind = model.geom_type[geom]
-    size = model.geom_size[geom]
-    if kind == mujoco.mjtGeom.mjGEOM_BOX:
-        return box_mesh(size)
-    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-        return sphere_mesh(size[0])
-    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        return cylinder_mesh(size[0], size[1])
-    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        return capsule_mesh(size[0], size[1])
-    if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
-        vertices, faces = sphere_mesh(1.0)
-        return vertices * size, faces
-    if kind == mujoco.mjtGeom.mjGEOM_MESH:
-        mesh = model.geom_dataid[geom]
-        v0, nv = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
-        f0, nf = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
-        return model.mesh_vert[v0 : v0 + nv].copy(), model.mesh_face[f0 : f0 + nf].copy()
-    return None
-
-
-def geom_pose_in_body(data: mujoco.MjData, geom: int, body: int) -> np.ndarray:
-    """Pose (4x4) of a geom in a body's frame, from the current forward kinematics."""
-    T_world_geom, T_world_body = np.eye(4), np.eye(4)
-    T_world_geom[:3, :3] = data.geom_xmat[geom].reshape(3, 3)
-    T_world_geom[:3, 3] = data.geom_xpos[geom]
-    T_world_body[:3, :3] = data.xmat[body].reshape(3, 3)
-    T_world_body[:3, 3] = data.xpos[body]
-    return pose_inverse(T_world_body) @ T_world_geom
 
 
 def visual_geoms(model: mujoco.MjModel, bodies: set[int]) -> list[int]:
@@ -152,39 +68,46 @@ def visual_geoms(model: mujoco.MjModel, bodies: set[int]) -> list[int]:
 
 
 class GraspViewer:
-    """The viser scene and panel of one gripper and one object."""
+    """The viser scene (the shared scene mirroring) and panel of one gripper and one object."""
 
     def __init__(self, scene: BareGripperScene, grasps, server, *, show_visual: bool) -> None:
         self.scene = scene
         self.grasps = grasps  # label -> (poses (n, 4, 4), contacts per sample)
         self.server = server
-        model, data = scene.model, scene.data
+        model = scene.model
         scene.place_site(np.eye(4))
-        mount = scene.mount_id
-
-        for g in scene.object_geoms:  # neutral and see-through, so red always means the gripper
-            self._add_geom(f"/object/geom_{g}", g, None, OBJECT_RGB, opacity=0.6)
-        server.scene.add_frame("/object/frame", axes_length=0.05, axes_radius=0.001)
 
         pad_geoms = set(scene.left_pad_geoms) | set(scene.right_pad_geoms)
         housing = set(int(g) for g in scene.housing_geoms)
-        self.frame = server.scene.add_frame("/gripper", show_axes=False)
         if show_visual:
             bodies = {int(model.geom_bodyid[g]) for g in scene.gripper_geoms}
             drawn = visual_geoms(model, bodies)
         else:
             drawn = [int(g) for g in scene.gripper_geoms]
-        self.meshes = {}
+        object_geoms = [int(g) for g in scene.object_geoms]
+        self.buffer = PoseBuffer(model)
+        self.buffer.capture(scene.data)
+        self.mirror = SceneMirror(
+            server.scene, model, self.buffer.snapshot(), geoms=drawn + object_geoms, grid=False
+        )
+        # Neutral and see-through object, so red always means the gripper.
+        self.mirror.set_colour(object_geoms, OBJECT_RGB)
+        for g in object_geoms:
+            if g in self.mirror.geoms:
+                self.mirror.geoms[g].opacity = 0.6
+        self.colours = {}
         for g in drawn:
             rgb = HOUSING_RGB if g in housing or show_visual else FINGER_RGB
-            if g in pad_geoms:
-                rgb = (90, 90, 100)
-            handle = self._add_geom(f"/gripper/geom_{g}", g, geom_pose_in_body(data, g, mount), rgb)
-            if handle is not None:
-                self.meshes[g] = (handle, rgb)
+            self.colours[g] = (90, 90, 100) if g in pad_geoms else rgb
+            self.mirror.set_colour([g], self.colours[g])
+        server.scene.add_frame("/object_frame", axes_length=0.05, axes_radius=0.001)
         pos, quat = pose_to_pos_quat(scene.T_mount_site)
         server.scene.add_frame(
-            "/gripper/grasp_site", axes_length=0.04, axes_radius=0.0015, position=pos, wxyz=quat
+            f"{body_node_name(self.mirror.root, scene.mount_id)}/grasp_site",
+            axes_length=0.04,
+            axes_radius=0.0015,
+            position=pos,
+            wxyz=quat,
         )
 
         server.initial_camera.position = (0.32, -0.32, 0.22)
@@ -212,49 +135,19 @@ class GraspViewer:
         self.next_hit.on_click(lambda _: self.jump_to_next_collision())
         self.show()
 
-    def _add_geom(
-        self,
-        name: str,
-        geom: int,
-        T_body_geom: np.ndarray | None,
-        rgb,
-        opacity: float | None = None,
-    ):
-        model, data = self.scene.model, self.scene.data
-        triangles = geom_mesh(model, geom)
-        if triangles is None:
-            return None
-        if T_body_geom is None:  # world-fixed: use the current world pose
-            T_body_geom = np.eye(4)
-            T_body_geom[:3, :3] = data.geom_xmat[geom].reshape(3, 3)
-            T_body_geom[:3, 3] = data.geom_xpos[geom]
-        pos, quat = pose_to_pos_quat(T_body_geom)
-        vertices, faces = triangles
-        return self.server.scene.add_mesh_simple(
-            name,
-            vertices.astype(np.float32),
-            faces.astype(np.uint32),
-            color=rgb,
-            position=pos,
-            wxyz=quat,
-            flat_shading=True,
-            opacity=opacity,
-        )
-
     def show(self) -> None:
         """Teleport the gripper to the selected sample and colour it by its contacts."""
         poses, contacts = self.grasps[self.template.value]
         k = int(self.sample.value)
-        pos, quat = pose_to_pos_quat(self.scene.mount_pose_for(poses[k]))
-        self.frame.position = pos
-        self.frame.wxyz = quat
+        self.scene.place_site(poses[k])
+        self.buffer.capture(self.scene.data)
+        self.mirror.update(self.buffer.snapshot())
         hits: list[GraspContact] = contacts[k]
         touching = {c.geom for c in hits}
-        for g, (handle, rgb) in self.meshes.items():
-            if not hits:
-                handle.color = rgb
-            else:
-                handle.color = TOUCHING_RGB if g in touching else COLLISION_RGB
+        for g, rgb in self.colours.items():
+            if hits:
+                rgb = TOUCHING_RGB if g in touching else COLLISION_RGB
+            self.mirror.set_colour([g], rgb)
         if hits:
             lines = "\n".join(f"- `{c.label}`: {c.penetration * 1e3:.1f} mm" for c in hits)
             self.status.content = f"**Collision** at sample {k}:\n{lines}"

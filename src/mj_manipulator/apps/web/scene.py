@@ -107,7 +107,8 @@ class SceneMirror:
     :class:`~mj_manipulator.world.environment.Environment` whose pool objects are shown
     only while active; ``shadows`` lets meshes cast and receive shadows (each costs a
     render pass: turn them off for software rendering); ``mesh_cell`` (m) simplifies
-    meshes for slow clients. Call :meth:`update` from one thread (the viewer's).
+    meshes for slow clients; ``geoms`` picks the geoms drawn (default: the visible ones).
+    Call :meth:`update` from one thread (the viewer's).
     """
 
     def __init__(
@@ -121,6 +122,7 @@ class SceneMirror:
         grid: bool = True,
         shadows: bool = True,
         mesh_cell: float = 0.0,
+        geoms: Iterable[int] | None = None,
     ) -> None:
         self.scene = scene
         self.model = model
@@ -129,7 +131,7 @@ class SceneMirror:
         self.frames: dict[int, Any] = {}
         self.geoms: dict[int, Any] = {}
         by_body: dict[int, list[int]] = {}
-        for g in visible_geoms(model):
+        for g in visible_geoms(model) if geoms is None else [int(g) for g in geoms]:
             by_body.setdefault(int(model.geom_bodyid[g]), []).append(g)
         for body, geoms in sorted(by_body.items()):
             self.frames[body] = scene.add_frame(

@@ -204,9 +204,14 @@ class HeadlessBrowser:
             return
         page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
 
-    def screenshot(self, path: str | Path | None = None) -> np.ndarray:
-        """Screenshot of the page as an (H, W, 3) array (also written to ``path``)."""
-        png = self._page().screenshot(path=None if path is None else str(path))
+    def screenshot(self, path: str | Path | None = None, *, timeout: float = 120.0) -> np.ndarray:
+        """Screenshot of the page as an (H, W, 3) array (also written to ``path``).
+
+        It waits for the next rendered frame, which software WebGL may take seconds to draw.
+        """
+        png = self._page().screenshot(
+            path=None if path is None else str(path), timeout=timeout * 1000
+        )
         return png_to_array(png)
 
     def probe_frames(self) -> int:

@@ -58,6 +58,10 @@ def build_namespace(robot: Any, ctx: Any, scenario: Any) -> dict[str, Any]:
         new = load_scenario(name)
         robot.reset(new, seed=seed)
         namespace.update(new.bind(robot))
+        web = namespace.get("viewer")  # the browser UI, with --viewer web
+        if web is not None:
+            for task, function in new.bind(robot).items():
+                web.add_task(task, function)
         print(_describe(new.bind(robot)))
 
     namespace.update(estop=estop, clear_estop=clear_estop, release=release)

@@ -106,11 +106,11 @@ def page_load(browser, viewer, robot) -> dict:
 
 
 def update_rates(browser, viewer, seconds: float) -> dict:
-    frames0, pose0, t0 = browser.probe_frames(), viewer.stats.pose_frames, time.perf_counter()
-    time.sleep(seconds)
-    frames1, pose1, t1 = browser.probe_frames(), viewer.stats.pose_frames, time.perf_counter()
+    pose0, t0 = viewer.stats.pose_frames, time.perf_counter()
+    received = browser.frames_per_second(seconds)
+    pose1, t1 = viewer.stats.pose_frames, time.perf_counter()
     return {
-        "ws_messages_per_s": (frames1 - frames0) / (t1 - t0),
+        "ws_frames_per_s": received,
         "pose_frames_per_s": (pose1 - pose0) / (t1 - t0),
         "render_fps": browser.render_rate(2.0),
         "push_ms_p95": 1e3 * float(np.percentile(viewer.stats.push_seconds[-300:], 95)),
@@ -186,13 +186,13 @@ def estop_latency(browser, viewer, ctx, arm, trials: int) -> dict:
 
 def screenshots(browser, viewer, folder: Path) -> list[str]:
     folder.mkdir(parents=True, exist_ok=True)
-    page = browser.page
     with contextlib.suppress(Exception):  # the "software WebGL" notice (no GPU)
-        page.locator("button.mantine-Notification-closeButton").first.click(timeout=3000)
-    browser.click("sort_one")
-    wait_for(lambda: viewer.runner.last is not None and viewer.runner.last.name == "sort_one", 90)
-    time.sleep(1.5)
+        browser.close_notice()
+    traces = viewer.preview.count
+    browser.click("sort_one")  # shot while it runs: the trace of the motion under way
+    wait_for(lambda: viewer.preview.count >= traces + 3, 60)
     browser.screenshot(folder / "web-ui.png")
+    wait_for(lambda: viewer.runner.last is not None and viewer.runner.last.name == "sort_one", 90)
     browser.click("Start teleop")
     wait_for(lambda: any(d.active for d in viewer.drivers.values()), 20)
     for _ in range(2):
@@ -259,8 +259,11 @@ def report(r: dict) -> str:
                 f"{load[k]:.2f}" for k in ("load_event_s", "panel_s", "connected_s", "robot_s")
             ),
         ),
-        ("websocket messages received per s (arm swaying)", f"{up['ws_messages_per_s']:.1f}"),
-        ("viewer pose frames per s", f"{up['pose_frames_per_s']:.1f}"),
+        (
+            "websocket frames received by the page per s (arm swaying)",
+            f"{up['ws_frames_per_s']:.1f}",
+        ),
+        ("viewer pose frames sent per s", f"{up['pose_frames_per_s']:.1f}"),
         ("browser render rate (frames/s)", f"{up['render_fps']:.1f}"),
         ("viewer push p95 (ms)", f"{up['push_ms_p95']:.2f}"),
         (

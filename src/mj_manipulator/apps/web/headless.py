@@ -3,7 +3,7 @@
 Uses the system Chromium (``/usr/bin/chromium`` on Debian, or ``$MJ_CHROMIUM``) through
 Playwright's ``executable_path``: no browser download. WebGL runs on SwiftShader, so the
 page draws without a GPU. :class:`HeadlessBrowser` opens pages with a fresh profile and an
-optional probe that counts the viewer's websocket messages on the client, and
+optional probe that times the websocket frames the page receives, and
 :func:`project` maps a world point to the pixel where a connected client draws it.
 Needs the ``playwright`` package (dev extra) and, for screenshots as arrays, Pillow.
 """
@@ -36,26 +36,17 @@ CHROMIUM_ARGS = (
 )
 VIEWPORT = {"width": 1280, "height": 800}
 
-#: Counts websocket messages received by the page: ``window.__mjProbe.frames``.
-PROBE_SCRIPT = """
-(() => {
-  const probe = {frames: 0, bytes: 0, times: []};
-  window.__mjProbe = probe;
-  const Native = window.WebSocket;
-  window.WebSocket = function (...args) {
-    const socket = new Native(...args);
-    socket.addEventListener("message", (event) => {
-      probe.frames += 1;
-      probe.bytes += event.data.byteLength || event.data.size || 0;
-      probe.times.push(performance.now());
-      if (probe.times.length > 20000) probe.times.splice(0, 10000);
-    });
-    return socket;
-  };
-  window.WebSocket.prototype = Native.prototype;
-  Object.assign(window.WebSocket, Native);
-})();
-"""
+#: Clicks the close button of the "Software WebGL rendering detected" notice.
+CLOSE_NOTICE_SCRIPT = """() => {
+  for (const el of document.querySelectorAll("div")) {
+    if (!(el.textContent || "").startsWith("Software WebGL rendering detected")) continue;
+    for (let node = el; node; node = node.parentElement) {
+      const button = node.querySelector("button");
+      if (button) { button.click(); return true; }
+    }
+  }
+  return false;
+}"""
 
 #: Frames the page renders in ``ms`` milliseconds, per second.
 RAF_RATE_SCRIPT = """(ms) => new Promise((done) => {
@@ -113,8 +104,8 @@ def magenta_pixels(image: np.ndarray) -> int:
 class HeadlessBrowser:
     """A headless Chromium with one page; use as a context manager.
 
-    ``probe`` installs :data:`PROBE_SCRIPT` in every page, so ``probe_frames()`` reports the
-    websocket messages the page received.
+    With ``probe`` every websocket frame the page receives is timed (``frame_times``,
+    ``perf_counter`` seconds), so the update rate seen by the browser can be measured.
     """
 
     def __init__(
@@ -133,6 +124,7 @@ class HeadlessBrowser:
         self._context: Any | None = None
         self._profile: tempfile.TemporaryDirectory[str] | None = None
         self.page: Any | None = None
+        self.frame_times: list[float] = []
 
     def __enter__(self) -> HeadlessBrowser:
         from playwright.sync_api import sync_playwright
@@ -147,9 +139,10 @@ class HeadlessBrowser:
             viewport=self.viewport,
         )
         self._context = context
+        page = context.pages[0] if context.pages else context.new_page()
         if self.probe:
-            context.add_init_script(PROBE_SCRIPT)
-        self.page = context.pages[0] if context.pages else context.new_page()
+            page.on("websocket", self._watch_socket)
+        self.page = page
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -160,6 +153,22 @@ class HeadlessBrowser:
         if self._profile is not None:
             self._profile.cleanup()
         self._context = self._playwright = self._profile = self.page = None
+
+    def _watch_socket(self, socket: Any) -> None:
+        socket.on("framereceived", lambda _frame: self.frame_times.append(time.perf_counter()))
+
+    def frames_per_second(self, seconds: float) -> float:
+        """Websocket frames per second the page receives over the next ``seconds``."""
+        page = self._page()
+        start = time.perf_counter()
+        page.wait_for_timeout(seconds * 1000)  # lets Playwright deliver the frame events
+        end = time.perf_counter()
+        count = sum(1 for t in self.frame_times if start <= t <= end)
+        return count / (end - start)
+
+    def close_notice(self) -> bool:
+        """Close the software-WebGL notice (shown without a GPU); True if it was there."""
+        return bool(self._page().evaluate(CLOSE_NOTICE_SCRIPT))
 
     def _page(self) -> Any:
         if self.page is None:
@@ -213,14 +222,6 @@ class HeadlessBrowser:
             path=None if path is None else str(path), timeout=timeout * 1000
         )
         return png_to_array(png)
-
-    def probe_frames(self) -> int:
-        """Websocket messages the page received so far (0 without the probe)."""
-        return int(self._page().evaluate("() => (window.__mjProbe || {frames: 0}).frames"))
-
-    def probe_times(self) -> list[float]:
-        """Receive times (ms, page clock) of the latest websocket messages."""
-        return list(self._page().evaluate("() => (window.__mjProbe || {times: []}).times"))
 
     def render_rate(self, seconds: float = 2.0) -> float:
         """Frames per second the page renders (requestAnimationFrame callbacks)."""

@@ -114,7 +114,11 @@ class TrajectoryPreview:
         if len(points) < 2:
             return False
         self._handle = self.scene.add_line_segments(
-            TRACE_NAME, polyline_segments(points), TRACE_RGB, thickness=0.004
+            TRACE_NAME,
+            polyline_segments(points),
+            TRACE_RGB,
+            thickness=3.0,
+            thickness_units="screen",
         )
         return True
 

@@ -94,6 +94,18 @@ class WebViewer:
         server = _quiet(
             lambda: viser.ViserServer(cfg.host, cfg.port, label=cfg.title, verbose=False)
         )
+        try:
+            self._build(server, snapshot)
+        except BaseException:
+            self.server = None
+            _quiet(server.stop)
+            raise
+        logger.info("web viewer at %s", self.url)
+        return self
+
+    def _build(self, server: Any, snapshot: PoseSnapshot) -> None:
+        """Scene, panels, hooks and the viewer thread (``start`` stops the server on failure)."""
+        ctx, cfg = self.ctx, self.config
         self.server = server
         self._aim_camera(snapshot)
         env = getattr(self.robot, "env", None)
@@ -151,8 +163,6 @@ class WebViewer:
         if self.drivers:  # build the first controller (and its collision checker) early
             first = next(iter(self.drivers.values()))
             threading.Thread(target=lambda: first.controller, daemon=True).start()
-        logger.info("web viewer at %s", self.url)
-        return self
 
     def close(self) -> None:
         """Detach from the context and stop the server (teleop stops, the arm holds)."""

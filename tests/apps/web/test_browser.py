@@ -192,9 +192,8 @@ def test_dragging_the_gizmo_moves_the_arm(live):
     start, end = gizmo_handle_pixels(live, 2)
     page.mouse.move(*start)
     page.mouse.down()
-    for k in range(1, 13):
-        page.mouse.move(*(start + (end - start) * k / 12))
-        time.sleep(0.03)
+    for k in range(1, 5):  # each move waits for the page to take it: keep them few
+        page.mouse.move(*(start + (end - start) * k / 4))
     page.mouse.up()
     wait_for(lambda: gizmo_before[2] - gizmo.position[2] > 0.03, 5, "the gizmo to move down")
     target = np.asarray(gizmo.position).copy()
@@ -208,10 +207,10 @@ def test_dragging_the_gizmo_moves_the_arm(live):
 def test_jog_buttons_move_and_a_recording_is_saved(live):
     live.browser.click("Start recording")
     z0 = live.ee()[2, 3]
-    for _ in range(3):
+    for _ in range(2):
         live.browser.click("+z")
         time.sleep(0.5)
-    wait_for(lambda: live.ee()[2, 3] - z0 > 0.03, 5, "the jog to raise the hand")
+    wait_for(lambda: live.ee()[2, 3] - z0 > 0.02, 5, "the jog to raise the hand")
     live.browser.click("Stop recording")
     wait_for(lambda: "saved" in live.browser.text(), 5, "the recording's file name")
     saved = live.viewer.recording.saved

@@ -4,16 +4,49 @@ One thread at a time owns the simulation. Without a background loop that is whic
 calls ``tick``; with one, it is the loop thread, and other threads either queue work for it
 (:meth:`LoopThread.post`, :meth:`LoopThread.call`) or pause it and take over
 (:meth:`LoopThread.paused`). The tick lock serialises every tick and every direct call.
+
+Pausing is a handshake under one condition variable: a pauser counts itself in and waits
+until the loop thread reports itself parked; the loop thread stays parked while any pause
+is requested. Both sides re-check the shared state under the condition after every wake-up,
+so back-to-back pauses from any number of threads can never miss each other. An exception
+in a tick is logged and reported to ``on_error``; the loop keeps running.
 """
 
 from __future__ import annotations
 
 import contextlib
+import logging
 import queue
 import threading
 import time
 from collections.abc import Callable, Iterator
 from typing import Any
+
+logger = logging.getLogger(__name__)
+
+#: Seconds between checks that the loop is still alive while waiting for it.
+_POLL = 0.05
+
+
+class _Call:
+    """A function queued for the loop, run at most once (by the loop or, if it stopped, inline)."""
+
+    def __init__(self, fn: Callable[[], Any]) -> None:
+        self.fn = fn
+        self.done = threading.Event()
+        self.value: Any = None
+        self.error: BaseException | None = None
+        self._claim = threading.Lock()
+
+    def __call__(self) -> None:
+        if not self._claim.acquire(blocking=False):
+            return  # already run (or being run) by the other side
+        try:
+            self.value = self.fn()
+        except BaseException as exc:  # handed to the waiting caller
+            self.error = exc
+        finally:
+            self.done.set()
 
 
 class LoopThread:
@@ -24,10 +57,14 @@ class LoopThread:
         self._submissions: queue.SimpleQueue[Callable[[], None]] = queue.SimpleQueue()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self._pause_request = threading.Event()
-        self._pause_granted = threading.Event()
+        self._cond = threading.Condition()
+        self._pause_requests = 0
+        self._parked = False
         self._pause_lock = threading.Lock()
         self._owner: int | None = None
+        #: Called (on the loop thread) with an exception a tick raised.
+        self.on_error: Callable[[Exception], None] | None = None
+        self.errors = 0
 
     @property
     def running(self) -> bool:
@@ -51,26 +88,22 @@ class LoopThread:
                 fn()
 
     def call(self, fn: Callable[[], Any]) -> Any:
-        """Run ``fn`` on the loop thread and return its value (now, if we are it or none runs)."""
+        """Run ``fn`` on the loop thread and return its value (now, if we are it or none runs).
+
+        If the background loop stops before it ran ``fn``, the caller runs it itself.
+        """
         if not self.is_remote():
             with self.tick_lock:
                 return fn()
-        box: dict[str, Any] = {}
-        done = threading.Event()
-
-        def _run() -> None:
-            try:
-                box["value"] = fn()
-            except BaseException as exc:
-                box["error"] = exc
-            finally:
-                done.set()
-
-        self._submissions.put(_run)
-        done.wait()
-        if "error" in box:
-            raise box["error"]
-        return box.get("value")
+        job = _Call(fn)
+        self._submissions.put(job)
+        while not job.done.wait(_POLL):
+            if not self.is_remote():
+                with self.tick_lock:
+                    job()
+        if job.error is not None:
+            raise job.error
+        return job.value
 
     def drain(self) -> None:
         """Run every function queued from other threads (called at the start of each tick)."""
@@ -81,6 +114,7 @@ class LoopThread:
                 return
             fn()
 
+    # ------------------------------------------------------------------ the thread
     def start(
         self, tick: Callable[[], None], period: Callable[[], float], realtime: bool = True
     ) -> None:
@@ -88,18 +122,24 @@ class LoopThread:
         if self.running:
             return
         self._stop.clear()
+        self._thread = threading.Thread(
+            target=self._run, args=(tick, period, realtime), name="mj-sim-loop", daemon=True
+        )
+        self._thread.start()
 
-        def _run() -> None:
-            self._owner = threading.get_ident()
-            next_time = time.perf_counter()
+    def _run(self, tick: Callable[[], None], period: Callable[[], float], realtime: bool) -> None:
+        self._owner = threading.get_ident()
+        next_time = time.perf_counter()
+        try:
             while not self._stop.is_set():
-                if self._pause_request.is_set():
-                    self._pause_granted.set()
-                    while self._pause_request.is_set() and not self._stop.is_set():
-                        time.sleep(0.0005)
+                if self._park_while_paused():
                     next_time = time.perf_counter()
                     continue
-                tick()
+                try:
+                    tick()
+                except Exception as exc:
+                    self._report(exc)
+                    time.sleep(period())  # do not spin on a tick that keeps failing
                 if realtime:
                     next_time += period()
                     delay = next_time - time.perf_counter()
@@ -107,10 +147,32 @@ class LoopThread:
                         time.sleep(delay)
                     else:
                         next_time = time.perf_counter()
+        finally:
             self._owner = None
+            with self._cond:
+                self._parked = False
+                self._cond.notify_all()
 
-        self._thread = threading.Thread(target=_run, name="mj-sim-loop", daemon=True)
-        self._thread.start()
+    def _report(self, exc: Exception) -> None:
+        self.errors += 1
+        logger.exception("the loop's tick raised; the loop keeps running")
+        if self.on_error is not None:
+            try:
+                self.on_error(exc)
+            except Exception:
+                logger.exception("the loop's error handler raised")
+
+    def _park_while_paused(self) -> bool:
+        """Park while a pause is requested; True when the loop was parked."""
+        with self._cond:
+            if self._pause_requests == 0:
+                return False
+            self._parked = True
+            self._cond.notify_all()
+            while self._pause_requests > 0 and not self._stop.is_set():
+                self._cond.wait()
+            self._parked = False
+            return True
 
     @contextlib.contextmanager
     def paused(self) -> Iterator[None]:
@@ -119,20 +181,39 @@ class LoopThread:
             yield
             return
         with self._pause_lock:
-            self._pause_request.set()
-            self._pause_granted.wait()
+            with self._cond:
+                self._pause_requests += 1
+                self._cond.notify_all()
+                try:
+                    while not self._parked and self.running:
+                        self._cond.wait(_POLL)
+                except BaseException:
+                    self._pause_requests -= 1
+                    self._cond.notify_all()
+                    raise
             owner = self._owner
             self._owner = threading.get_ident()
             try:
                 yield
             finally:
-                self._owner = owner
-                self._pause_granted.clear()
-                self._pause_request.clear()
+                self._owner = owner if self.running else None
+                with self._cond:
+                    self._pause_requests -= 1
+                    self._cond.notify_all()
 
     def stop(self) -> None:
-        """Stop the background thread, if any."""
-        if self._thread is not None:
-            self._stop.set()
-            self._thread.join(timeout=5.0)
-            self._thread = None
+        """Stop the background thread, if any, and run what was still queued for it."""
+        if self._thread is None:
+            return
+        self._stop.set()
+        with self._cond:
+            self._cond.notify_all()
+        self._thread.join(timeout=5.0)
+        if self._thread.is_alive():
+            logger.error("the background loop did not stop within 5 s (a tick is blocked)")
+        self._thread = None
+        if self.tick_lock.acquire(timeout=1.0):
+            try:
+                self.drain()
+            finally:
+                self.tick_lock.release()

@@ -93,11 +93,11 @@ def test_estop_from_another_thread_aborts_promptly(franka_can_scene):
         assert result.status is ExecutionStatus.ESTOPPED
         assert "operator" in result.message
         assert elapsed < 2.0  # the trajectory alone would take 16 s of wall time
-        refused = ctx.execute(_line(q0, q0 + 0.1, n=10))
+        refused = ctx.execute(_line(q0, q0 + 0.1, n=20))
         assert refused.status is ExecutionStatus.REFUSED
         ctx.clear_estop()
         ctx.config.realtime = False
-        assert ctx.execute(_line(arm.get_joint_positions(), q0, n=10)).success
+        assert ctx.execute(_line(arm.get_joint_positions(), q0, n=100)).success
 
 
 def test_higher_owner_preempts_a_trajectory(franka_can_scene):
@@ -145,7 +145,7 @@ def test_reset_state_and_keyframe(franka_can_scene):
     env, arm = franka_can_scene
     q0 = arm.get_joint_positions()
     with SimContext(env.model, env.data, {"franka": arm}, physics=False) as ctx:
-        ctx.execute(_line(q0, q0 + 0.2, n=10))
+        ctx.execute(_line(q0, q0 + 0.2, n=40))
         ctx.reset_state()
         np.testing.assert_allclose(arm.get_joint_positions(), q0)
         assert ctx.time == 0.0

@@ -35,3 +35,16 @@ class ExecutionResult:
 
     def __bool__(self) -> bool:
         return self.success
+
+
+class CommandRefusedError(RuntimeError):
+    """A motion command was refused because the E-stop is engaged or a fault is latched.
+
+    Direct commands (``set_target``, ``step`` with targets, ``step_cartesian``) raise it;
+    task APIs (``execute``, grasp, release) return a ``REFUSED`` result instead. ``status``
+    is ``ESTOPPED`` or ``FAULT``.
+    """
+
+    def __init__(self, message: str, status: ExecutionStatus = ExecutionStatus.ESTOPPED) -> None:
+        super().__init__(message)
+        self.status = status

@@ -9,6 +9,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mj_manipulator.core.validation import real_array
 from mj_manipulator.execution.executor import JointExecutor, KinematicExecutor, PhysicsExecutor
 
 
@@ -24,6 +25,11 @@ class Commanded:
     target_q: np.ndarray
     target_qd: np.ndarray
     source: Any = None
+    #: Joint position limits a target must respect (-inf/inf where unlimited).
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+    #: Joint speed limits (None when the item has no ``config.kinematic_limits``).
+    velocity_limits: np.ndarray | None = None
 
     @property
     def dof(self) -> int:
@@ -34,6 +40,48 @@ class Commanded:
         """Make the current joint positions the target, at rest."""
         self.target_q = data.qpos[self.qpos_indices].copy()
         self.target_qd = np.zeros_like(self.target_q)
+
+    def hold_target(self) -> None:
+        """Keep the current target position, at rest (when the measurement is not trusted)."""
+        self.target_qd = np.zeros_like(self.target_q)
+
+    def validate(
+        self, q: Any, qd: Any = None, name: str = "q", tolerance: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, qd)`` as finite float vectors of this dof, ``q`` inside the joint limits.
+
+        Raises TypeError/ValueError naming ``name`` (and ``name`` + ``"d"`` for ``qd``).
+        """
+        q = real_array(q, name, shape=(self.dof,)).copy()
+        qd = np.zeros(self.dof) if qd is None else real_array(qd, f"{name}d", shape=(self.dof,))
+        if self.lower is not None and self.upper is not None:
+            outside = np.flatnonzero((q < self.lower - tolerance) | (q > self.upper + tolerance))
+            if outside.size:
+                j = int(outside[0])
+                raise ValueError(
+                    f"{name}[{j}] = {q[j]:.6g} is outside the joint limits of {self.name!r} "
+                    f"[{self.lower[j]:.6g}, {self.upper[j]:.6g}]"
+                )
+        return q, np.array(qd, dtype=float)
+
+
+def joint_limits(
+    model: mujoco.MjModel, item: Any, qpos_indices: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) position limits of an arm (its own) or entity (the model's joint ranges)."""
+    limits: Any = getattr(item, "get_joint_limits", None)
+    if callable(limits):
+        pair: Any = limits()
+        lower, upper = pair
+        return np.asarray(lower, dtype=float).copy(), np.asarray(upper, dtype=float).copy()
+    lower = np.full(len(qpos_indices), -np.inf)
+    upper = np.full(len(qpos_indices), np.inf)
+    joint_of = {int(a): j for j, a in enumerate(model.jnt_qposadr)}
+    for k, adr in enumerate(qpos_indices):
+        j = joint_of.get(int(adr))
+        if j is not None and model.jnt_limited[j]:
+            lower[k], upper[k] = model.jnt_range[j]
+    return lower, upper
 
 
 def commanded_joints(
@@ -73,7 +121,15 @@ def commanded_joints(
     else:
         executor = KinematicExecutor(model, data, qpos, qvel, acts)
     q = data.qpos[qpos].copy()
-    return Commanded(name, qpos, qvel, acts, executor, q, np.zeros_like(q), item)
+    lower, upper = joint_limits(model, item, qpos)
+    limits = getattr(getattr(item, "config", None), "kinematic_limits", None)
+    speed = getattr(limits, "velocity", None)
+    vmax = None if speed is None else np.asarray(speed, dtype=float).copy()
+    if vmax is not None and vmax.shape != q.shape:
+        vmax = None
+    return Commanded(
+        name, qpos, qvel, acts, executor, q, np.zeros_like(q), item, lower, upper, vmax
+    )
 
 
 class JointCommands:
@@ -117,6 +173,11 @@ class JointCommands:
         """Hold ``names`` (default: all) where they are now, at rest."""
         for name in names if names is not None else self._by_name:
             self._by_name[name].hold_here(self._data)
+
+    def hold_targets(self) -> None:
+        """Hold every joint at its current target position, at rest."""
+        for cmd in self._by_name.values():
+            cmd.hold_target()
 
     def set(self, name: str, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Set the (position, velocity) target of ``name``; no velocity means at rest."""

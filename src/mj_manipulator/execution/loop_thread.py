@@ -62,6 +62,8 @@ class LoopThread:
         self._parked = False
         self._pause_lock = threading.Lock()
         self._owner: int | None = None
+        #: True while a tick runs (set by the context that ticks).
+        self.ticking = False
         #: Called (on the loop thread) with an exception a tick raised.
         self.on_error: Callable[[Exception], None] | None = None
         self.errors = 0

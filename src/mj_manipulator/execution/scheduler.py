@@ -11,7 +11,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from mj_manipulator.core.results import ExecutionResult, ExecutionStatus
+from mj_manipulator.core.results import CommandRefusedError, ExecutionResult, ExecutionStatus
 from mj_manipulator.execution.estop import EStop
 from mj_manipulator.execution.ownership import OwnerLevel, OwnershipRegistry
 from mj_manipulator.execution.tasks import TaskGenerator, TaskHandle
@@ -54,11 +54,15 @@ class TaskScheduler:
         level: OwnerLevel,
     ) -> None:
         """Take ``names`` at ``level`` and run ``generator`` from the next tick, or refuse it."""
+        cancelled = handle._cancel_reason
+        if cancelled is not None or handle.done:  # given up before it started
+            generator.close()
+            status, message = cancelled or (ExecutionStatus.ABORTED, "cancelled")
+            handle._finish(ExecutionResult(status, message))
+            return
         if self._estop.engaged:
             generator.close()
-            handle._finish(
-                ExecutionResult(ExecutionStatus.REFUSED, "E-stop engaged; call clear_estop()")
-            )
+            handle._finish(ExecutionResult(ExecutionStatus.REFUSED, self._estop.refusal()))
             return
         acquired = []
         for n in names:
@@ -105,6 +109,8 @@ class TaskScheduler:
                 )
                 result.ticks = task.ticks
                 self._finish(task, result)
+            except CommandRefusedError as exc:  # the E-stop was engaged from another thread
+                self._finish(task, ExecutionResult(exc.status, str(exc), task.ticks))
             except Exception as exc:
                 logger.exception("task %s failed", task.handle.name)
                 self._finish(
@@ -120,6 +126,14 @@ class TaskScheduler:
         if result.status is not ExecutionStatus.SUCCEEDED:
             self._hold(task.names)
         task.handle._finish(result)
+
+    def finish(self, handle: TaskHandle, result: ExecutionResult) -> None:
+        """Finish the task of ``handle`` now with ``result`` (its arms hold), if it runs."""
+        for task in list(self.tasks):
+            if task.handle is handle:
+                self._finish(task, result)
+                return
+        handle._finish(result)
 
     def finish_all(self, status: ExecutionStatus, message: str) -> None:
         """Finish every task now with ``status`` (their arms hold)."""

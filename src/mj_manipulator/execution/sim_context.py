@@ -21,6 +21,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mj_manipulator.core import validation as check
 from mj_manipulator.core.results import ExecutionResult, ExecutionStatus
 from mj_manipulator.execution import world_state
 from mj_manipulator.execution.arm_controller import SimArmController
@@ -31,12 +32,15 @@ from mj_manipulator.execution.commanded import (
     commanded_joints,
     first_grasp_manager,
 )
-from mj_manipulator.execution.estop import EStop
+from mj_manipulator.execution.direct_commands import DirectCommands
+from mj_manipulator.execution.estop import EStop, Fault
 from mj_manipulator.execution.grasp_verifier import GraspState, GraspVerifier, verifier_for_arm
 from mj_manipulator.execution.loop_thread import LoopThread
 from mj_manipulator.execution.ownership import OwnerLevel, OwnershipRegistry
+from mj_manipulator.execution.safe_stop import SafeStop
 from mj_manipulator.execution.scheduler import TaskScheduler
 from mj_manipulator.execution.sim_config import SimContextConfig
+from mj_manipulator.execution.task_wait import wait_for_task
 from mj_manipulator.execution.tasks import TaskGenerator, TaskHandle
 from mj_manipulator.execution.tick_hooks import TickHooks
 from mj_manipulator.execution.tick_stats import TickStats
@@ -46,6 +50,7 @@ from mj_manipulator.execution.viewer import close_viewer, open_passive_viewer
 __all__ = [
     "ExecutionResult",
     "ExecutionStatus",
+    "Fault",
     "SimContext",
     "SimContextConfig",
     "TaskGenerator",
@@ -53,6 +58,9 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+#: Longest stretch ``advance`` and ``settle_objects`` simulate in one call (s).
+MAX_ADVANCE_SECONDS = 3600.0
 
 
 class SimContext:
@@ -107,7 +115,21 @@ class SimContext:
         self._estop = EStop()
         self._loop = LoopThread()
         self._scheduler = TaskScheduler(self.ownership, self._estop, self._commanded.hold)
-        self._trajectories = TrajectoryExecution(self, self._commanded.dofs())
+        self._safe_stop = SafeStop(
+            self._estop,
+            self._scheduler,
+            self._commanded,
+            self.ownership,
+            self._loop,
+            lambda: self._send_hold(),
+        )
+        self._loop.on_error = lambda exc: self.latch_fault(
+            Fault("tick", f"{type(exc).__name__}: {exc}", self.time)
+        )
+        self._trajectories = TrajectoryExecution(self, self._commanded)
+        self._direct = DirectCommands(
+            self._commanded, self._estop, self._loop, lambda: self.config.joint_limit_tolerance
+        )
         self._tick_hooks = TickHooks()
         self._world = world_state.WorldResets(model, data, self._loop.call, self._commanded.hold)
         self._arm_handles: dict[str, Any] = {}
@@ -186,8 +208,13 @@ class SimContext:
 
     @property
     def is_estopped(self) -> bool:
-        """True while the E-stop is engaged."""
+        """True while the E-stop is engaged (a latched fault engages it too)."""
         return self._estop.engaged
+
+    @property
+    def fault(self) -> Fault | None:
+        """The latched fault (hardware or loop), or None; cleared by :meth:`clear_fault`."""
+        return self._estop.fault
 
     # ------------------------------------------------------------------ state
     def reset_state(self) -> None:
@@ -217,8 +244,13 @@ class SimContext:
         self._loop.call(self._commanded.hold)
 
     def set_target(self, name: str, q: np.ndarray, qd: np.ndarray | None = None) -> None:
-        """Set the joint target of one arm/entity (loop thread or inside a task)."""
-        self._commanded.set(name, q, qd)
+        """Set the joint target of one arm/entity (any thread; tasks call it every tick).
+
+        ``q`` must be a finite vector inside the joint limits, ``qd`` (default: at rest) a
+        finite vector; raises ValueError/TypeError naming the argument, and
+        ``CommandRefusedError`` while the E-stop is engaged or a fault is latched.
+        """
+        self._direct.set(name, q, qd, f"set_target({name!r})")
 
     def get_target(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Current (position, velocity) target of one arm/entity."""
@@ -235,21 +267,28 @@ class SimContext:
 
     # ------------------------------------------------------------------ the loop
     def tick(self) -> None:
-        """Advance one control period: run tasks, command every joint, step the world."""
+        """Advance one control period: run tasks, command every joint, step the world.
+
+        While the E-stop is engaged, tasks end and every joint holds (see ``SafeStop``).
+        """
         with self._loop.tick_lock:
             start = time.perf_counter()
-            self._loop.drain()
-            if self._estop.engaged:
-                self._scheduler.finish_all(ExecutionStatus.ESTOPPED, self._estop.reason or "E-stop")
-            self._scheduler.advance()
-            self._commanded.apply()
-            self._advance_world()
-            for verifier in self.verifiers.values():
-                if verifier.state is GraspState.HOLDING:
-                    verifier.tick()
-            self._tick_hooks.run(self)
-            if self._viewer is not None:
-                self._viewer.sync()
+            self._loop.ticking = True
+            try:
+                self._loop.drain()
+                self._safe_stop.enforce()
+                self._scheduler.advance()
+                self._safe_stop.enforce()  # engaged meanwhile: the hold wins over new targets
+                self._commanded.apply()
+                self._advance_world()
+                for verifier in self.verifiers.values():
+                    if verifier.state is GraspState.HOLDING:
+                        verifier.tick()
+                self._tick_hooks.run(self)
+                if self._viewer is not None:
+                    self._viewer.sync()
+            finally:
+                self._loop.ticking = False
             self.tick_count += 1
             self.tick_stats.add(time.perf_counter() - start)
 
@@ -308,21 +347,20 @@ class SimContext:
         return handle
 
     def run(self, handle: TaskHandle, timeout: float | None = None) -> ExecutionResult:
-        """Wait for a task: tick inline when no background loop runs, else block on it."""
-        if self._loop.is_remote():
-            return handle.wait(timeout)
-        deadline = None if timeout is None else time.perf_counter() + timeout
-        next_time = time.perf_counter()
-        while not handle.done:
-            self.tick()
-            if self.config.realtime:
-                next_time += self.config.control_dt
-                delay = next_time - time.perf_counter()
-                if delay > 0:
-                    time.sleep(delay)
-            if deadline is not None and time.perf_counter() > deadline:
-                handle.cancel(ExecutionStatus.ABORTED, "timed out waiting for the task")
-        return handle.wait(0)
+        """Wait for a task: tick inline when no background loop runs, else wait on it.
+
+        After ``timeout`` seconds the task ends ``ABORTED``. If the caller is interrupted
+        (Ctrl-C, an exception in a tick hook), the task is cancelled and its arms released
+        before the exception propagates.
+        """
+        return wait_for_task(
+            handle,
+            loop=self._loop,
+            scheduler=self._scheduler,
+            tick=self.tick,
+            config=self.config,
+            timeout=timeout,
+        )
 
     def abort(self, name: str, message: str = "aborted") -> None:
         """Abort every task commanding ``name`` (thread-safe)."""
@@ -330,14 +368,32 @@ class SimContext:
 
     # ------------------------------------------------------------------ E-stop
     def estop(self, reason: str = "E-stop") -> None:
-        """Stop everything now: abort all tasks and hold position (thread-safe)."""
-        self._estop.engage(reason)
-        self._scheduler.cancel_all(ExecutionStatus.ESTOPPED, reason)
-        logger.warning("E-stop engaged: %s", reason)
+        """Stop everything now (any thread): end all tasks, hold every joint, refuse commands.
+
+        Every arm and entity holds at its measured position with zero velocity and its
+        ownership is released. Direct commands raise ``CommandRefusedError`` and tasks are
+        ``REFUSED`` until :meth:`clear_estop`.
+        """
+        self._safe_stop.engage(str(reason))
+
+    def latch_fault(self, fault: Fault) -> None:
+        """Latch a fault: E-stop for it and keep refusing motion until :meth:`clear_fault`."""
+        self._safe_stop.latch(fault)
+
+    def _send_hold(self) -> None:
+        """Send the hold targets to the executors right away (a hardware context guards it)."""
+        self._commanded.apply()
 
     def clear_estop(self) -> None:
-        """Release the E-stop so new tasks are accepted again."""
+        """Release the E-stop so commands are accepted again (refused while a fault is latched)."""
         self._estop.clear()
+
+    def clear_fault(self) -> None:
+        """Forget the latched fault and release the E-stop it engaged."""
+        self._loop.call(self._clear_fault)
+
+    def _clear_fault(self) -> None:
+        self._estop.clear_fault()
 
     # ------------------------------------------------------------------ public API
     def execute(
@@ -353,20 +409,23 @@ class SimContext:
         return self._trajectories.execute(item, arm=arm, timeout=timeout)
 
     def step(self, targets: Mapping[str, np.ndarray] | None = None) -> None:
-        """Advance one control period, holding or commanding joint-position targets."""
+        """Advance one control period, holding or commanding joint-position targets.
 
-        def _apply() -> None:
-            for name, q in (targets or {}).items():
-                self.set_target(name, q)
-
-        self._loop.call(_apply)
+        Every target is validated (see :meth:`set_target`) before any is applied; with
+        targets, ``CommandRefusedError`` is raised while the E-stop is engaged.
+        """
+        if targets is not None and not isinstance(targets, Mapping):
+            raise TypeError(f"targets must map arm names to joint positions, got {targets!r}")
+        self._direct.set_many({n: (q, None) for n, q in (targets or {}).items()}, "step(targets)")
         if not self.background_running:
             self.tick()
 
     def step_cartesian(self, arm_name: str, q: np.ndarray, qd: np.ndarray) -> None:
-        """Advance one control period commanding position ``q`` and velocity ``qd`` for one arm."""
-        self._commanded.check([arm_name])
-        self._loop.call(lambda: self.set_target(arm_name, q, qd))
+        """Advance one control period commanding position ``q`` and velocity ``qd`` for one arm.
+
+        Validated like :meth:`set_target`; ``CommandRefusedError`` while E-stopped.
+        """
+        self._direct.set(arm_name, q, qd, "step_cartesian")
         if not self.background_running:
             self.tick()
 
@@ -382,9 +441,10 @@ class SimContext:
         self._loop.call(_sync)
 
     def advance(self, seconds: float) -> None:
-        """Let the simulation run for ``seconds`` while holding the current targets."""
-        if seconds < 0:
-            raise ValueError(f"seconds must be >= 0, got {seconds}")
+        """Let the simulation run for ``seconds`` (at most an hour) holding the current targets."""
+        seconds = check.non_negative(seconds, "seconds")
+        if seconds > MAX_ADVANCE_SECONDS:
+            raise ValueError(f"seconds must be <= {MAX_ADVANCE_SECONDS}, got {seconds}")
         n = round(seconds / self.config.control_dt)
         if self._loop.is_remote():
             time.sleep(seconds)

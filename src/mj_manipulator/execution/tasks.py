@@ -38,6 +38,10 @@ class TaskHandle:
         """True once the task has finished."""
         return self._done.is_set()
 
+    def wait_done(self, timeout: float | None = None) -> bool:
+        """Block until the task finishes or ``timeout`` passes; True when it finished."""
+        return self._done.wait(timeout)
+
     def wait(self, timeout: float | None = None) -> ExecutionResult:
         """Block until the task finishes and return its result."""
         if not self._done.wait(timeout):

@@ -6,6 +6,11 @@ runs first), or a planning result (anything with ``success`` and an (N, dof) ``p
 as :class:`~mj_manipulator.planning.result.PlanningResult`). A successful planning result is
 retimed with its arm's own limits and collision checker (``arm.retime``); a failed one is
 reported as ``FAILED`` with the planner's message and nothing moves.
+
+Every trajectory is checked before anything moves (see
+:mod:`~mj_manipulator.execution.trajectory_checks`): malformed or over-limit samples raise
+ValueError/TypeError; one made for another control period is resampled; one that does not
+start at the arm's measured position ends ``FAILED`` when its turn comes, before it moves.
 """
 
 from __future__ import annotations
@@ -13,11 +18,21 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any, Protocol
 
+import mujoco
 import numpy as np
 
+from mj_manipulator.core import validation as check
 from mj_manipulator.core.results import ExecutionResult, ExecutionStatus
+from mj_manipulator.execution.commanded import JointCommands
 from mj_manipulator.execution.ownership import OwnerLevel
+from mj_manipulator.execution.sim_config import SimContextConfig
 from mj_manipulator.execution.tasks import TaskGenerator, TaskHandle
+from mj_manipulator.execution.trajectory_checks import (
+    CheckedTrajectory,
+    JointBounds,
+    check_trajectory,
+    start_gap,
+)
 from mj_manipulator.trajectory.retiming import RetimingError
 
 
@@ -25,6 +40,8 @@ class TrajectoryHost(Protocol):
     """What trajectory execution needs from its context (``SimContext`` provides it)."""
 
     arms: dict[str, Any]
+    data: mujoco.MjData
+    config: SimContextConfig
 
     @property
     def control_dt(self) -> float:
@@ -103,19 +120,21 @@ def collect(item: Any) -> list[Any]:
 class TrajectoryExecution:
     """Runs trajectories and planning results on a context, one task per trajectory.
 
-    ``dofs`` gives the joint count of every arm and entity the context commands.
+    ``commands`` are the arms and entities the context commands (dof, limits, indices).
     """
 
-    def __init__(self, host: TrajectoryHost, dofs: Mapping[str, int]) -> None:
+    def __init__(self, host: TrajectoryHost, commands: JointCommands) -> None:
         self._host = host
-        self._dofs = dict(dofs)
+        self._commands = commands
+        self._dofs: Mapping[str, int] = commands.dofs()
 
     def execute(
         self, item: Any, *, arm: str | None = None, timeout: float | None = None
     ) -> ExecutionResult:
         """Run ``item``; ``arm`` names the arm for planning results (default: found by dof)."""
-        if arm is not None and arm not in self._host.arms:
-            raise ValueError(f"unknown arm {arm!r}; arms: {sorted(self._host.arms)}")
+        if arm is not None and (not isinstance(arm, str) or arm not in self._host.arms):
+            raise ValueError(f"arm: unknown arm {arm!r}; arms: {sorted(self._host.arms)}")
+        timeout = check.optional_positive(timeout, "timeout")
         steps = collect(item)
         if not steps:
             return ExecutionResult(ExecutionStatus.FAILED, "nothing to execute")
@@ -126,14 +145,36 @@ class TrajectoryExecution:
             trajectories = [s if is_trajectory(s) else self._retime(s, arm) for s in steps]
         except RetimingError as exc:
             return ExecutionResult(ExecutionStatus.FAILED, f"retiming the planned path: {exc}")
-        last = ExecutionResult(ExecutionStatus.SUCCEEDED)
-        for traj in trajectories:
+        planned = []
+        for k, traj in enumerate(trajectories):
             name = self._target(traj)
-            handle = self._host.submit(self._task(name, traj), [name], label=f"trajectory:{name}")
+            what = "item" if len(trajectories) == 1 else f"item trajectory {k}"
+            planned.append((name, self._check(name, traj, what)))
+        last = ExecutionResult(ExecutionStatus.SUCCEEDED)
+        for name, checked in planned:
+            handle = self._host.submit(
+                self._task(name, checked), [name], label=f"trajectory:{name}"
+            )
             last = self._host.run(handle, timeout)
             if not last.success:
                 return last
         return last
+
+    def _check(self, name: str, traj: Any, what: str) -> CheckedTrajectory:
+        """The samples of ``traj`` for ``name`` at the context's period (raises when bad)."""
+        cmd = self._commands[name]
+        lower = cmd.lower if cmd.lower is not None else np.full(cmd.dof, -np.inf)
+        upper = cmd.upper if cmd.upper is not None else np.full(cmd.dof, np.inf)
+        config = self._host.config
+        return check_trajectory(
+            traj,
+            cmd.dof,
+            JointBounds(lower, upper, cmd.velocity_limits),
+            self._host.control_dt,
+            limit_tolerance=config.joint_limit_tolerance,
+            velocity_tolerance=config.velocity_tolerance,
+            what=what,
+        )
 
     def _retime(self, result: Any, arm: str | None) -> Any:
         """The trajectory of a successful planning result, retimed by the arm that runs it."""
@@ -164,11 +205,14 @@ class TrajectoryExecution:
     def _target(self, traj: Any) -> str:
         """The arm or entity a trajectory commands: its ``entity``, else the only match."""
         name = getattr(traj, "entity", None)
-        if name in self._dofs:
+        if isinstance(name, str) and name in self._dofs:
             return name
         if name is None and len(self._host.arms) == 1:
             return next(iter(self._host.arms))
-        dof = np.asarray(traj.positions).shape[1]
+        shape = np.shape(traj.positions)
+        if len(shape) != 2:
+            raise ValueError(f"item positions must be an (N, dof) array, got shape {shape}")
+        dof = shape[1]
         matches = [n for n, d in self._dofs.items() if d == dof]
         if name is None and len(matches) == 1:
             return matches[0]
@@ -177,14 +221,21 @@ class TrajectoryExecution:
             "set Trajectory.entity to the arm's name"
         )
 
-    def _task(self, name: str, traj: Any) -> TaskGenerator:
-        """Task that commands one trajectory sample per tick (the last one without velocity)."""
-        positions = np.asarray(traj.positions, dtype=float)
-        velocities = getattr(traj, "velocities", None)
-        velocities = None if velocities is None else np.asarray(velocities, dtype=float)
-        if positions.shape[1] != self._dofs[name]:
-            raise ValueError(
-                f"trajectory has {positions.shape[1]} joints, {name!r} has {self._dofs[name]}"
+    def _task(self, name: str, checked: CheckedTrajectory) -> TaskGenerator:
+        """Task that commands one trajectory sample per tick (the last one without velocity).
+
+        It first checks that the trajectory starts at the measured position and fails
+        (moving nothing) when it does not.
+        """
+        positions, velocities = checked.positions, checked.velocities
+        cmd = self._commands[name]
+        tolerance = self._host.config.start_tolerance
+        gap, joint = start_gap(positions[0], self._host.data.qpos[cmd.qpos_indices])
+        if gap > tolerance:
+            return ExecutionResult(
+                ExecutionStatus.FAILED,
+                f"the trajectory starts {gap:.4g} away from the measured position of {name!r} "
+                f"(joint {joint}; start_tolerance {tolerance}); plan from the current state",
             )
         for k in range(positions.shape[0]):
             if k > 0:

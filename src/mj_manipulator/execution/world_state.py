@@ -14,9 +14,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mj_manipulator.core import validation as check
 from mj_manipulator.core.free_joints import free_qpos_adr
 
 logger = logging.getLogger(__name__)
+
+#: Longest settling one call simulates (s).
+MAX_SETTLE_SECONDS = 3600.0
 
 #: The part of the state a reset restores: everything the integrator advances.
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
@@ -147,6 +151,7 @@ class WorldResets:
 
     def settle(self, seconds: float, held: Callable[[], Iterable[str]]) -> None:
         """Settle free objects for ``seconds``; ``held()`` names the objects to keep in place."""
-        if seconds < 0:
-            raise ValueError(f"seconds must be >= 0, got {seconds}")
+        seconds = check.non_negative(seconds, "seconds")
+        if seconds > MAX_SETTLE_SECONDS:
+            raise ValueError(f"seconds must be <= {MAX_SETTLE_SECONDS}, got {seconds}")
         self._call(lambda: settle_free_objects(self.model, self.data, seconds, held()))

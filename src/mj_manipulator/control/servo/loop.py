@@ -8,6 +8,7 @@ preemption.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 from collections.abc import Callable
@@ -25,6 +26,7 @@ from mj_manipulator.control.servo.types import (
     WrenchUnavailableError,
 )
 from mj_manipulator.core.protocols import ExecutionContext
+from mj_manipulator.core.results import CommandRefusedError
 from mj_manipulator.core.transforms import rotation_log
 from mj_manipulator.execution.ownership import OwnerLevel
 
@@ -213,7 +215,10 @@ class _ServoLoop:
             self.lin_ramp.reset()
             self.ang_ramp.reset()
             return result, (OutcomeKind.COLLISION, "the next step would enter a collision")
-        self.ctx.step_cartesian(self.name, result.q_next, result.qd)
+        try:
+            self.ctx.step_cartesian(self.name, result.q_next, result.qd)
+        except CommandRefusedError as exc:  # E-stopped from another thread
+            return result, (OutcomeKind.ESTOP, str(exc))
         self.q_cmd = result.q_next
         self.steps += 1
         return result, self.check_wrench()
@@ -239,7 +244,8 @@ class _ServoLoop:
         """One control period holding ``q`` (default: the measured arm) at zero velocity."""
         q = self.arm.get_joint_positions() if q is None else q
         self.q_cmd = np.asarray(q, dtype=float).copy()
-        self.ctx.step_cartesian(self.name, self.q_cmd, np.zeros_like(self.q_cmd))
+        with contextlib.suppress(CommandRefusedError):  # E-stopped: the context holds the arm
+            self.ctx.step_cartesian(self.name, self.q_cmd, np.zeros_like(self.q_cmd))
         self.lin_ramp.reset()
         self.ang_ramp.reset()
 

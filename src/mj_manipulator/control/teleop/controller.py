@@ -17,6 +17,7 @@ loop thread calls ``step()``. See ``docs/teleop.md`` for the threading model.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import threading
@@ -33,6 +34,7 @@ from mj_manipulator.control.teleop.inputs import TeleopInputs
 from mj_manipulator.control.teleop.recording import TeleopFrame
 from mj_manipulator.control.teleop.shaping import DriftReference, TwistShaper, cap_cartesian_speed
 from mj_manipulator.core.protocols import ExecutionContext
+from mj_manipulator.core.results import CommandRefusedError
 from mj_manipulator.core.transforms import rotation_log
 from mj_manipulator.execution.ownership import OwnerLevel
 from mj_manipulator.planning.cartesian_path import local_ik
@@ -144,7 +146,8 @@ class TeleopController(TeleopInputs):
         """Stop commanding: hold the last command at zero velocity and release the arm."""
         with self._step_lock:
             if self._active and not self._suspended and not self.ctx.is_estopped:
-                self.ctx.step_cartesian(self.name, self._q_cmd, np.zeros_like(self._q_cmd))
+                with contextlib.suppress(CommandRefusedError):  # E-stopped meanwhile: held
+                    self.ctx.step_cartesian(self.name, self._q_cmd, np.zeros_like(self._q_cmd))
             self._active = False
             self._release()
             self._state = TeleopState.IDLE
@@ -202,10 +205,7 @@ class TeleopController(TeleopInputs):
         if not self._active:
             return TeleopState.IDLE
         if self.ctx.is_estopped:
-            logger.warning("teleop on %s stopped by the E-stop", self.name)
-            self._active = False
-            self._release()
-            return TeleopState.IDLE
+            return self._stopped_by_estop()
         with self._lock:
             request = self._inputs.gripper_request
             self._inputs.gripper_request = None
@@ -247,7 +247,10 @@ class TeleopController(TeleopInputs):
         frame_record = None
         if self._recording is not None:
             frame_record = self._make_frame(q_meas, q_next, pose, twist, frame, state)
-        self.ctx.step_cartesian(self.name, q_next, qd)
+        try:
+            self.ctx.step_cartesian(self.name, q_next, qd)
+        except CommandRefusedError:  # the E-stop was engaged from another thread
+            return self._stopped_by_estop()
         self._q_cmd = np.asarray(q_next, dtype=float).copy()
         self._last_time = now
         if frame_record is not None:
@@ -255,6 +258,13 @@ class TeleopController(TeleopInputs):
                 if self._recording is not None:
                     self._recording.append(frame_record)
         return state
+
+    def _stopped_by_estop(self) -> TeleopState:
+        """Deactivate for an E-stop (the context already holds the arm)."""
+        logger.warning("teleop on %s stopped by the E-stop", self.name)
+        self._active = False
+        self._release()
+        return TeleopState.IDLE
 
     def _period(self, now: float) -> float:
         """Seconds this step integrates: one control period, or the elapsed time when a
@@ -397,7 +407,8 @@ class TeleopController(TeleopInputs):
     def _run_gripper(self, closed: bool) -> None:
         """Grasp or release through ``ctx.arm(name)``, holding the arm still meanwhile."""
         if self._owns_arm():
-            self.ctx.step_cartesian(self.name, self._q_cmd, np.zeros_like(self._q_cmd))
+            with contextlib.suppress(CommandRefusedError):  # E-stopped: the context holds it
+                self.ctx.step_cartesian(self.name, self._q_cmd, np.zeros_like(self._q_cmd))
         handle = self.ctx.arm(self.name)
         if closed:
             self.last_grasped = handle.grasp()

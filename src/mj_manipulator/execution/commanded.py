@@ -174,10 +174,10 @@ class JointCommands:
         for name in names if names is not None else self._by_name:
             self._by_name[name].hold_here(self._data)
 
-    def hold_targets(self) -> None:
-        """Hold every joint at its current target position, at rest."""
-        for cmd in self._by_name.values():
-            cmd.hold_target()
+    def hold_targets(self, names: Iterable[str] | None = None) -> None:
+        """Hold ``names`` (default: all) at their current target positions, at rest."""
+        for name in names if names is not None else self._by_name:
+            self._by_name[name].hold_target()
 
     def set(self, name: str, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Set the (position, velocity) target of ``name``; no velocity means at rest."""

@@ -114,7 +114,7 @@ class SimContext:
         self._substeps = world_state.substeps_per_tick(model, self.config.control_dt)
         self._estop = EStop()
         self._loop = LoopThread()
-        self._scheduler = TaskScheduler(self.ownership, self._estop, self._commanded.hold)
+        self._scheduler = TaskScheduler(self.ownership, self._estop, self._hold_after_task)
         self._safe_stop = SafeStop(
             self._estop,
             self._scheduler,
@@ -380,6 +380,14 @@ class SimContext:
         """Latch a fault: E-stop for it and keep refusing motion until :meth:`clear_fault`."""
         self._safe_stop.latch(fault)
 
+    def _hold_after_task(self, names: tuple[str, ...]) -> None:
+        """Hold the arms of a task that did not succeed (at the command if readings are stale)."""
+        fault = self._estop.fault
+        if fault is not None and fault.hold_at_command:
+            self._commanded.hold_targets(names)
+        else:
+            self._commanded.hold(names)
+
     def _send_hold(self) -> None:
         """Send the hold targets to the executors right away (a hardware context guards it)."""
         self._commanded.apply()
@@ -389,7 +397,11 @@ class SimContext:
         self._estop.clear()
 
     def clear_fault(self) -> None:
-        """Forget the latched fault and release the E-stop it engaged."""
+        """Forget the latched fault and release the E-stop it engaged.
+
+        A hardware context first checks that the driver reads well again and raises
+        RuntimeError (the fault stays latched) while it does not.
+        """
         self._loop.call(self._clear_fault)
 
     def _clear_fault(self) -> None:

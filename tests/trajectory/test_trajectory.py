@@ -432,3 +432,32 @@ def test_sample_rejects_non_finite_time():
     traj, _ = cubic_trajectory()
     with pytest.raises(ValueError, match="t must be finite"):
         traj.sample(float("nan"))
+
+
+@pytest.mark.parametrize("control_dt", [1e-9, 1e-7])
+def test_a_tiny_control_dt_is_refused_before_anything_is_allocated(control_dt):
+    import time
+
+    path = np.array([np.zeros(7), np.full(7, 1.0)])
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=r"control_dt .* samples .* more than max_samples"):
+        retime_path(path, FRANKA_LIKE, control_dt=control_dt)
+    assert time.perf_counter() - start < 5.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error"),
+    [
+        ({"control_dt": "0.008"}, TypeError),
+        ({"control_dt": True}, TypeError),
+        ({"control_dt": float("inf")}, ValueError),
+        ({"max_deviation": float("nan")}, ValueError),
+        ({"deviation_retries": 2.5}, TypeError),
+        ({"settings": {"grid_step": 0.1}}, TypeError),
+    ],
+)
+def test_retiming_numbers_are_checked_by_type_and_value(kwargs, error):
+    path = np.array([np.zeros(7), np.full(7, 0.1)])
+    name = next(iter(kwargs))
+    with pytest.raises(error, match=name):
+        retime_path(path, FRANKA_LIKE, **kwargs)

@@ -59,6 +59,7 @@ from mj_manipulator.collision.held_objects import (
     move_with_carriers,
 )
 from mj_manipulator.collision.pair_bounds import BoundRows, PairBounds
+from mj_manipulator.core.validation import positive, real_array
 
 if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.core.protocols import ArmLike
@@ -311,22 +312,29 @@ class CollisionChecker:
         mujoco.mj_collision(self.model, d)
         return not self._collides_now()
 
-    def _as_q(self, q) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
-        if q.shape != (len(self._arm_qpos),):
-            raise ValueError(f"q must have shape ({len(self._arm_qpos)},), got {q.shape}")
-        return q
+    def _as_q(self, q, name: str = "q") -> np.ndarray:
+        """``q`` as a finite real vector of the arm's dof (one check at each public entry)."""
+        return real_array(q, name, shape=(len(self._arm_qpos),))
 
     # ------------------------------------------------------------------ public queries
     def is_valid(self, q) -> bool:
-        """True when the arm at ``q`` (with held objects) is free of disallowed contacts."""
+        """True when the arm at ``q`` (with held objects) is free of disallowed contacts.
+
+        ``q`` must be a finite vector of the arm's dof (TypeError/ValueError otherwise).
+        """
         return self._check(self._as_q(q))
+
+    def is_valid_unchecked(self, q: np.ndarray) -> bool:
+        """``is_valid`` without the argument check, for callers whose ``q`` is known good.
+
+        The planner's inner loop calls this with configurations it sampled or interpolated
+        from validated ones; anything else should call :meth:`is_valid`.
+        """
+        return self._check(q)
 
     def is_valid_batch(self, qs) -> np.ndarray:
         """``is_valid`` for every row of an (N, dof) array; returns a bool array of length N."""
-        qs = np.asarray(qs, dtype=float)
-        if qs.ndim != 2 or qs.shape[1] != len(self._arm_qpos):
-            raise ValueError(f"qs must have shape (N, {len(self._arm_qpos)}), got {qs.shape}")
+        qs = real_array(qs, "qs", shape=(-1, len(self._arm_qpos)))
         out = np.empty(qs.shape[0], dtype=bool)
         for i in range(qs.shape[0]):
             out[i] = self._check(qs[i])
@@ -393,8 +401,7 @@ class CollisionChecker:
         can certify a segment when every sample has clearance >= d/2 and no robot point
         moves more than d between adjacent samples.
         """
-        if not np.isfinite(max_distance) or max_distance <= 0:
-            raise ValueError(f"max_distance must be > 0 (m), got {max_distance}")
+        max_distance = positive(max_distance, "max_distance")
         bounds = self._pairs()[2]
         return bounds.smallest_distance(self.model, self._place(self._as_q(q)), max_distance)
 
@@ -402,6 +409,10 @@ class CollisionChecker:
     def forward(self, q=None) -> mujoco.MjData:
         """Private data posed at ``q`` with held objects moved (read it, do not keep it)."""
         return self._place(None if q is None else self._as_q(q))
+
+    def forward_unchecked(self, q: np.ndarray | None) -> mujoco.MjData:
+        """``forward`` without the argument check (the planner's and certifiers' inner loops)."""
+        return self._place(q)
 
     # ------------------------------------------------------------------ snapshots
     def snapshot(self) -> CollisionChecker:

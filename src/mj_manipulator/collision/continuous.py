@@ -329,7 +329,7 @@ class ContinuousCollisionChecker:
             if hit is not None and s0 >= hit.fraction:
                 continue  # a collision was already found earlier than this interval
             h, sm = s1 - s0, 0.5 * (s0 + s1)
-            data = self.checker.forward(q0 + sm * dq)
+            data = self.checker.forward_unchecked(q0 + sm * dq)
             samples += 1
             step = np.abs(h * dq)
             mu = self._rho @ step

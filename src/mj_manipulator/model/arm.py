@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
+from mj_manipulator.core import validation as check
 from mj_manipulator.core.config import ArmConfig
 from mj_manipulator.core.mujoco_model import add_subtree_gravcomp, name_to_id
 from mj_manipulator.core.transforms import pose_inverse, validate_pose
@@ -23,10 +24,19 @@ __all__ = ["Arm", "add_subtree_gravcomp"]
 
 logger = logging.getLogger(__name__)
 
+#: How far (rad or m) ``set_joint_positions`` may place a joint outside its limits (an arm
+#: resting on a limit in physics reads a hair past it).
+SET_LIMIT_TOLERANCE = 1e-3
+
 #: Nominal range given to joints that MuJoCo marks as unlimited.
 UNLIMITED_JOINT_RANGE = 2.0 * np.pi
 
 _SUPPORTED_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+
+
+def _planning_limits(timeout: Any, seed: Any) -> tuple[float | None, Any]:
+    """``timeout`` (None or finite seconds > 0) and ``seed`` checked at the planning entry."""
+    return check.optional_positive(timeout, "timeout"), check.seed(seed)
 
 
 class Arm:
@@ -163,12 +173,13 @@ class Arm:
 
     def within_limits(self, q, tol: float = 0.0) -> bool:
         """True when every joint of ``q`` lies inside its limits (widened by ``tol``)."""
-        q = np.asarray(q, dtype=float)
+        q = self.validate_configuration(q)
+        tol = check.non_negative(tol, "tol")
         return bool(np.all(q >= self._lower - tol) and np.all(q <= self._upper + tol))
 
     def clip_to_limits(self, q) -> np.ndarray:
         """``q`` clipped into the joint limits."""
-        return np.clip(np.asarray(q, dtype=float), self._lower, self._upper)
+        return np.clip(self.validate_configuration(q), self._lower, self._upper)
 
     # ------------------------------------------------------------------ live state
     def get_joint_positions(self) -> np.ndarray:
@@ -180,8 +191,17 @@ class Arm:
         return self.env.data.qvel[self.joint_qvel_indices].copy()
 
     def set_joint_positions(self, q, *, zero_velocity: bool = True) -> None:
-        """Teleport the arm to ``q`` in the live data and recompute kinematics."""
+        """Teleport the arm to ``q`` in the live data and recompute kinematics.
+
+        ``q`` must lie inside the joint limits (to ``SET_LIMIT_TOLERANCE``).
+        """
         q = self.validate_configuration(q)
+        if not self.within_limits(q, SET_LIMIT_TOLERANCE):
+            j = int(np.argmax(np.maximum(self._lower - q, q - self._upper)))
+            raise ValueError(
+                f"q[{j}] = {q[j]:.6g} is outside the joint limits of {self.name!r} "
+                f"[{self._lower[j]:.6g}, {self._upper[j]:.6g}]"
+            )
         data = self.env.data
         data.qpos[self.joint_qpos_indices] = q
         if zero_velocity:
@@ -243,6 +263,8 @@ class Arm:
         if self.ik_solver is None:
             raise RuntimeError(f"arm {self.name!r} has no IK solver (built with with_ik='none'?)")
         pose = validate_pose(pose, "pose")
+        if q_init is not None:
+            q_init = self.validate_configuration(q_init, "q_init")
         if valid_only:
             return self.ik_solver.solve_valid(pose, q_init)
         return self.ik_solver.solve(pose, q_init)
@@ -253,6 +275,7 @@ class Arm:
     # ``config.planning_defaults``; failures are PlanningResults.
     def plan_to_configuration(self, q, *, constraint_tsrs=None, timeout=None, seed=None, **kw):
         """Plan a collision-free path from the current configuration to ``q``."""
+        timeout, seed = _planning_limits(timeout, seed)
         goal = self.validate_configuration(q, "q")
         return plan_for_arm(
             self, goal=goal, constraint_tsrs=constraint_tsrs, timeout=timeout, seed=seed, **kw
@@ -260,12 +283,14 @@ class Arm:
 
     def plan_to_configurations(self, qs, *, constraint_tsrs=None, timeout=None, seed=None, **kw):
         """Plan to whichever of the configurations ``qs`` is reached first (``goal_index``)."""
+        timeout, seed = _planning_limits(timeout, seed)
         return plan_for_arm(
             self, goal=qs, constraint_tsrs=constraint_tsrs, timeout=timeout, seed=seed, **kw
         )
 
     def plan_to_pose(self, pose, *, constraint_tsrs=None, timeout=None, seed=None, **kw):
         """Plan to an EE pose (4x4, world): a point TSR goal, IK inside the planner."""
+        timeout, seed = _planning_limits(timeout, seed)
         return self.plan_to_poses(
             [validate_pose(pose, "pose")],
             constraint_tsrs=constraint_tsrs,
@@ -276,12 +301,14 @@ class Arm:
 
     def plan_to_poses(self, poses, *, constraint_tsrs=None, timeout=None, seed=None, **kw):
         """Plan to any of several EE poses (union of point TSRs; ``goal_index`` says which)."""
+        timeout, seed = _planning_limits(timeout, seed)
         return self.plan_to_tsrs(
             point_tsrs(poses), constraint_tsrs=constraint_tsrs, timeout=timeout, seed=seed, **kw
         )
 
     def plan_to_tsrs(self, goal_tsrs, *, constraint_tsrs=None, timeout=None, seed=None, **kw):
         """Plan to a union of goal TSRs (EE pose regions); ``goal_index`` names the one reached."""
+        timeout, seed = _planning_limits(timeout, seed)
         return plan_for_arm(
             self,
             goal_tsrs=goal_tsrs,

@@ -115,7 +115,15 @@ class ArmPlanningContext:
         lever_arms = R.max(axis=0)
         self._lever_arms = lever_arms
         self._certifier = PairwiseCertifier(
-            model, self.checker.forward, g1, g2, allowance, R, owner, self.space, self.arm.joint_ids
+            model,
+            self.checker.forward_unchecked,
+            g1,
+            g2,
+            allowance,
+            R,
+            owner,
+            self.space,
+            self.arm.joint_ids,
         )
         logger.debug(
             "planning context for %r: lever arms %s, %d certified pairs, held %s",
@@ -146,7 +154,7 @@ class ArmPlanningContext:
         """A CBiRRT bound to this context's checker, certificate, IK and kinematics."""
         return CBiRRT(
             self.space,
-            self.checker.is_valid,
+            self.checker.is_valid_unchecked,  # sampled from validated inputs: no re-check
             self.lever_arms,
             certifier=self._certifier,
             ik=None if self.arm.ik_solver is None else self._ik,
@@ -236,7 +244,7 @@ def retime_for_arm(arm: Arm, path: Any, *, limits: Any = None, **kwargs: Any) ->
             )
         path = path.path
     ctx = planning_context(arm)
-    kwargs.setdefault("is_valid", ctx.checker.is_valid)
+    kwargs.setdefault("is_valid", ctx.checker.is_valid_unchecked)  # finite retimer samples
     kwargs.setdefault("position_limits", arm.get_joint_limits())
     kwargs.setdefault("entity", arm.name)
     kwargs.setdefault("joint_names", list(arm.config.joint_names))

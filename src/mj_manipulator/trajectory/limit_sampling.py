@@ -97,6 +97,12 @@ def sample_within_limits(
     scale = 1.0
     for _ in range(settings.max_scaling_passes):
         ticks = max(1, math.ceil(duration * scale / dt - 1e-9))
+        if ticks + 1 > settings.max_samples:
+            raise ValueError(
+                f"control_dt {dt:g} s would need {ticks + 1} samples for this "
+                f"{duration * scale:.4g} s trajectory, more than max_samples "
+                f"({settings.max_samples}); use a longer control_dt"
+            )
         scale = ticks * dt / duration
         sampled = _sample(geometry, law, scale, ticks + 1, dt, limits, position_limits)
         need = max(sampled.velocity_ratio, math.sqrt(sampled.acceleration_ratio))

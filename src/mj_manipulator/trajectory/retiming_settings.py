@@ -28,6 +28,9 @@ class RetimingSettings:
     stop_turn_angle: float = math.radians(160.0)
     #: Maximum number of measure-and-slow-down passes before giving up.
     max_scaling_passes: int = 25
+    #: Most control samples one trajectory may have (500 000 at 8 ms is 67 minutes); more
+    #: (a tiny ``control_dt``) is refused before anything is allocated.
+    max_samples: int = 500_000
 
     def __post_init__(self) -> None:
         if not self.grid_step > 0:
@@ -42,3 +45,5 @@ class RetimingSettings:
             raise ValueError(f"stop_turn_angle must be in (0, pi], got {self.stop_turn_angle}")
         if self.max_scaling_passes < 1:
             raise ValueError(f"max_scaling_passes must be >= 1, got {self.max_scaling_passes}")
+        if self.max_samples < 2:
+            raise ValueError(f"max_samples must be >= 2, got {self.max_samples}")

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from mj_manipulator.core import validation as check
 from mj_manipulator.core.config import KinematicLimits
 from mj_manipulator.core.validation import real_array
 from mj_manipulator.trajectory.retiming import (
@@ -302,14 +303,11 @@ def retime_path(
         raise ValueError(
             f"path must have shape (N >= 1, {limits.dof}) to match limits, got {waypoints.shape}"
         )
-    if isinstance(control_dt, bool) or not np.isfinite(control_dt) or control_dt <= 0:
-        raise ValueError(f"control_dt must be a finite number > 0, got {control_dt}")
-    if isinstance(max_deviation, bool) or not np.isfinite(max_deviation) or max_deviation < 0:
-        raise ValueError(f"max_deviation must be a finite number >= 0, got {max_deviation}")
-    if isinstance(deviation_retries, bool) or int(deviation_retries) != deviation_retries:
-        raise TypeError(f"deviation_retries must be an int, got {deviation_retries!r}")
-    if deviation_retries < 0:
-        raise ValueError(f"deviation_retries must be >= 0, got {deviation_retries}")
+    control_dt = check.positive(control_dt, "control_dt")
+    max_deviation = check.non_negative(max_deviation, "max_deviation")
+    deviation_retries = check.integer(deviation_retries, "deviation_retries", minimum=0)
+    if settings is not None and not isinstance(settings, RetimingSettings):
+        raise TypeError(f"settings must be a RetimingSettings, got {type(settings).__name__}")
     if is_valid is not None and not callable(is_valid):
         raise TypeError("is_valid must be callable q -> bool")
     if joint_names is not None and len(joint_names) != limits.dof:

@@ -30,9 +30,22 @@ LIMIT_VELOCITY = "velocity"
 Executor = Callable[[np.ndarray, np.ndarray], Any]
 
 
+#: Most control steps one Cartesian motion may take.
+MAX_MOTION_STEPS = 1_000_000
+
+
 def steps_within(duration: float, dt: float) -> int:
-    """Number of whole control periods that fit in ``duration`` (at least one)."""
-    return max(1, math.floor(duration / dt + 1e-9))
+    """Number of whole control periods that fit in ``duration`` (at least one).
+
+    More than ``MAX_MOTION_STEPS`` is a ValueError naming ``dt`` (bounded work).
+    """
+    ratio = duration / dt
+    if ratio > MAX_MOTION_STEPS:
+        raise ValueError(
+            f"dt {dt:g} s over {duration:g} s would be {ratio:.3g} control steps, more than "
+            f"{MAX_MOTION_STEPS}; use a longer dt or a shorter duration"
+        )
+    return max(1, math.floor(ratio + 1e-9))
 
 
 @dataclass

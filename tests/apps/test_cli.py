@@ -136,3 +136,42 @@ def test_placement_printer_counts_places_only():
     ]
     with pytest.raises(ValueError, match="total"):
         PlacementPrinter(-1)
+
+
+@pytest.mark.parametrize("where", ["missing_dir/run.json", "a_dir"])
+def test_an_unwritable_report_path_fails_before_anything_is_built(
+    tmp_path, capsys, monkeypatch, where
+):
+    import mj_manipulator.apps.cli as cli
+
+    (tmp_path / "a_dir").mkdir()
+    monkeypatch.setattr(cli, "build_robot", lambda *a, **k: pytest.fail("built the robot"))
+    argv = ["--scenario", PAIR, "--run", "sort_all", "--report", str(tmp_path / where)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--report" in err and ("no directory" in err or "is a directory" in err)
+    assert not (tmp_path / "missing_dir").exists()
+
+
+def test_a_writable_report_path_is_left_as_it_was(tmp_path):
+    from mj_manipulator.apps.cli import report_path_problem
+
+    assert report_path_problem(str(tmp_path / "new.json")) is None
+    assert not (tmp_path / "new.json").exists()
+
+
+def test_a_scenario_that_calls_sys_exit_is_reported(tmp_path, capsys, panda_dir):
+    exits = tmp_path / "exits.py"
+    exits.write_text(
+        "import sys\n"
+        "scene = {'objects': {'can': 1}, 'fixtures': {}}\n\n"
+        "def quit_early(robot):\n"
+        "    '''Leave the process.'''\n"
+        "    sys.exit(3)\n"
+    )
+    report = tmp_path / "r.json"
+    argv = ["--scenario", str(exits), "--run", "quit_early", "--kinematic", "--report", str(report)]
+    assert main(argv) == 1
+    out = capsys.readouterr().out
+    assert "sys.exit(3)" in out
+    assert "sys.exit(3)" in json.loads(report.read_text())["error"]

@@ -151,3 +151,36 @@ def test_frozen_snapshot_pickles_without_live_data(env):
     )
     with pytest.raises(ValueError, match="data must be given"):
         restored.update_attached_poses()
+
+
+def test_registered_arms_are_the_only_holders(env):
+    gm = GraspManager(env.model, env.data, arms=["left"])
+    gm.mark_grasped("can_0", "left")
+    with pytest.raises(ValueError, match=r"arm: unknown arm 'right'; arms: \['left'\]"):
+        gm.mark_grasped("can_1", "right")
+    gm.register_arm("right")
+    gm.mark_grasped("can_1", "right")
+    assert gm.copy().arm_names == ["left", "right"]
+    with pytest.raises(TypeError, match="arm"):
+        gm.register_arm("")
+
+
+def test_an_arm_built_with_a_grasp_manager_registers_itself(panda_dir):
+    from conftest import build_franka_can_scene
+
+    env, arm = build_franka_can_scene(panda_dir)
+    gm = GraspManager(env.model, env.data)
+    from mj_manipulator.model.arm import Arm
+
+    Arm(env, arm.config, grasp_manager=gm)
+    assert gm.arm_names == ["franka"]
+    with pytest.raises(ValueError, match="unknown arm 'franka_typo'"):
+        gm.mark_grasped("can", "franka_typo")
+
+
+@pytest.mark.parametrize("body", ["world", "table", "can_1"])
+def test_objects_attach_only_to_robot_bodies(env, body):
+    gm = GraspManager(env.model, env.data)
+    with pytest.raises(ValueError, match="not a robot body"):
+        gm.attach_object("can_0", body)
+    assert not gm.is_attached("can_0")

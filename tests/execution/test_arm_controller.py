@@ -85,3 +85,18 @@ def test_release_drops_the_object(franka_can_scene, physics):
         assert not gm.is_attached("can")
         assert arm.gripper.get_position() < 0.05
         assert _can_z(env) < lifted - 0.1  # it fell (kinematic mode settles it by physics)
+
+
+def test_releasing_an_unknown_or_unheld_object_is_an_error(franka_can_scene):
+    env, arm = franka_can_scene
+    gm = GraspManager(env.model, env.data)
+    with SimContext(env.model, env.data, {"franka": arm}, physics=False, grasp_manager=gm) as ctx:
+        with pytest.raises(ValueError, match="object_name: no body named 'ghost'"):
+            ctx.arm("franka").release("ghost")
+        with pytest.raises(ValueError, match="does not hold 'can'"):
+            ctx.arm("franka").release("can")
+        with pytest.raises(TypeError, match="object_name"):
+            ctx.arm("franka").release(3)
+        assert ctx.arm("franka").grasp("can") == "can"
+        ctx.arm("franka").release("can")
+        assert not gm.is_grasped("can")

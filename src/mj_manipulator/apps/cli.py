@@ -98,6 +98,13 @@ def run_scenario(
         except Exception as exc:  # a crash is reported, not raised
             logger.exception("scenario function %s raised", function)
             error = f"{type(exc).__name__}: {exc}"
+        except SystemExit as exc:  # so is a scenario that exits the process
+            logger.error("scenario function %s called sys.exit(%r)", function, exc.code)
+            error = f"the scenario function called sys.exit({exc.code!r})"
+        except KeyboardInterrupt:
+            ctx.estop("Ctrl-C")
+            error = "interrupted (Ctrl-C); the robot was E-stopped"
+            ctx.clear_estop()
         if physics:
             ctx.advance(0.5)
         sim_time = ctx.time - sim0
@@ -118,6 +125,24 @@ def run_scenario(
         result=result,
         error=error,
     )
+
+
+def report_path_problem(path: str) -> str | None:
+    """Why a JSON report cannot be written to ``path`` (None when it can), found by trying."""
+    target = Path(path)
+    if target.is_dir():
+        return f"--report {path}: is a directory"
+    if not target.parent.is_dir():
+        return f"--report {path}: no directory {target.parent}"
+    existed = target.exists()
+    try:
+        with target.open("a"):
+            pass
+    except OSError as exc:
+        return f"--report {path}: cannot write there ({exc.strerror or exc})"
+    if not existed:
+        target.unlink()
+    return None
 
 
 def run_headless(args: argparse.Namespace) -> int:
@@ -172,6 +197,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.run is not None:
         if args.scenario is None:
             print("error: --run needs --scenario", file=sys.stderr)
+            return 2
+        problem = report_path_problem(args.report) if args.report else None
+        if problem is not None:  # before anything is built
+            print(f"error: {problem}", file=sys.stderr)
             return 2
         return run_headless(args)
     if args.report:

@@ -11,11 +11,17 @@ records are kept:
 
 The normal lifecycle is grasp -> ``mark_grasped`` -> ``attach_object`` -> plan/move ->
 release -> ``mark_released`` -> ``detach_object``.
+
+Arms register their names (an ``Arm`` built with a grasp manager does it itself; so do the
+``arms`` given to the constructor); once any is registered, ``mark_grasped`` refuses other
+names. Objects attach only to robot bodies: bodies moved by a joint (or mocap) that are not
+themselves part of a free object; a table, the world or another object is refused.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import mujoco
@@ -46,6 +52,24 @@ class Attachment:
         return T @ self.T_body_object
 
 
+def _robot_bodies(model: mujoco.MjModel, objects: dict[str, int]) -> frozenset[int]:
+    """Bodies moved by a hinge/slide joint or mocap, outside every free object's subtree."""
+    object_roots = {int(model.jnt_bodyid[j]) for j in objects.values()}
+    out = set()
+    for body in range(1, model.nbody):
+        moved, inside_object = False, False
+        b = body
+        while b > 0:
+            if b in object_roots:
+                inside_object = True
+                break
+            moved = moved or model.body_jntnum[b] > 0 or model.body_mocapid[b] >= 0
+            b = int(model.body_parentid[b])
+        if moved and not inside_object:
+            out.add(body)
+    return frozenset(out)
+
+
 def body_pose(data: mujoco.MjData, body_id: int) -> np.ndarray:
     """World pose (4x4) of a body from ``data.xpos`` / ``data.xmat`` (needs current kinematics)."""
     T = np.eye(4)
@@ -61,7 +85,9 @@ class GraspManager:
     attachment is recorded and is the default target of :meth:`update_attached_poses`.
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, *, arms: Iterable[str] = ()
+    ) -> None:
         if not isinstance(model, mujoco.MjModel):
             raise TypeError(f"model must be a mujoco.MjModel, got {type(model).__name__}")
         if not isinstance(data, mujoco.MjData):
@@ -74,8 +100,23 @@ class GraspManager:
         self._frozen = False
         self._version = 0
         self._scratch: mujoco.MjData | None = None
+        self._arms: set[str] = set()
+        self._robot_bodies = _robot_bodies(model, self._objects)
+        for arm in arms:
+            self.register_arm(arm)
 
     # ------------------------------------------------------------------ resolution
+    def register_arm(self, name: str) -> None:
+        """Accept ``name`` as an arm that can hold objects (registering again is harmless)."""
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"arm must be a non-empty arm name (str), got {name!r}")
+        self._arms.add(name)
+
+    @property
+    def arm_names(self) -> list[str]:
+        """The registered arm names (empty: any name is accepted)."""
+        return sorted(self._arms)
+
     def _object(self, obj: str) -> str:
         if not isinstance(obj, str):
             raise TypeError(f"obj must be an object body name (str), got {type(obj).__name__}")
@@ -109,6 +150,8 @@ class GraspManager:
         obj = self._object(obj)
         if not isinstance(arm, str) or not arm:
             raise TypeError(f"arm must be a non-empty arm name (str), got {arm!r}")
+        if self._arms and arm not in self._arms:
+            raise ValueError(f"arm: unknown arm {arm!r}; arms: {sorted(self._arms)}")
         previous = self._grasped.get(obj)
         if previous is not None and previous != arm:
             logger.info("object %r handed from arm %r to arm %r", obj, previous, arm)
@@ -165,6 +208,11 @@ class GraspManager:
         object_body_id = int(self.model.jnt_bodyid[self._objects[obj]])
         if body_id == object_body_id:
             raise ValueError(f"body {body!r} is the object itself; attach to a robot body")
+        if body_id not in self._robot_bodies:
+            raise ValueError(
+                f"body {body!r} is not a robot body (the world, a fixed body or another "
+                "object); attach to a gripper or arm body"
+            )
         state = self._ensure_kinematics(self.data if data is None else data)
         T_body_object = np.linalg.inv(body_pose(state, body_id)) @ body_pose(state, object_body_id)
         T_body_object.setflags(write=False)
@@ -244,6 +292,8 @@ class GraspManager:
         other._frozen = False
         other._version = self._version
         other._scratch = None
+        other._arms = set(self._arms)
+        other._robot_bodies = self._robot_bodies
         return other
 
     def snapshot(self) -> GraspManager:

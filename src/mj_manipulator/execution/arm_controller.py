@@ -135,7 +135,13 @@ class SimArmController:
 
     # ------------------------------------------------------------------ release
     def release(self, object_name: str | None = None) -> None:
-        """Open the gripper and forget what this arm held (or just ``object_name``)."""
+        """Open the gripper and forget what this arm held (or just ``object_name``).
+
+        An ``object_name`` that is no body, or that this arm does not hold, is a ValueError
+        (nothing moves).
+        """
+        if object_name is not None:
+            self._check_releasable(object_name)
         verifier = self.ctx.verifiers.get(self.name)
         if verifier is not None:
             verifier.mark_released()
@@ -153,6 +159,19 @@ class SimArmController:
         self.ctx.run(handle)
         if not self.ctx.physics and held and self.ctx.can_settle_objects:
             self.ctx.settle_objects(self.config.kinematic_settle_time)
+
+    def _check_releasable(self, object_name: object) -> None:
+        if not isinstance(object_name, str):
+            raise TypeError(f"object_name must be a body name (str), got {object_name!r}")
+        if mujoco.mj_name2id(self.ctx.model, mujoco.mjtObj.mjOBJ_BODY, object_name) < 0:
+            raise ValueError(f"object_name: no body named {object_name!r}")
+        gm = self.ctx.grasp_manager
+        if gm is not None:
+            held = list(gm.get_grasped_by(self.name))
+            if object_name not in held:
+                raise ValueError(
+                    f"object_name: arm {self.name!r} does not hold {object_name!r} (holds {held})"
+                )
 
     def _open_physics(self) -> TaskGenerator:
         gripper, cfg = self.gripper, self.config

@@ -63,6 +63,9 @@ class Arm:
         self.ik_solver = ik_solver
         self.gripper = gripper
         self.grasp_manager = grasp_manager
+        register = getattr(grasp_manager, "register_arm", None)
+        if callable(register):
+            register(config.name)
         model = env.model
         self.joint_ids = np.array(
             [name_to_id(model, mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in config.joint_names],

@@ -2,6 +2,9 @@
 
 The simulation runs on a background loop thread (paced to wall time) while you type, so the
 world keeps moving between commands; every command you issue is submitted to that loop.
+Ctrl-C during a command E-stops the robot and returns to the prompt; ``bg(fn)`` runs a command
+in a worker thread so ``estop()`` can be typed while it moves; a primitive that fails says why
+(see :mod:`~mj_manipulator.apps.console_safety`).
 """
 
 from __future__ import annotations
@@ -11,12 +14,16 @@ import inspect
 import logging
 from typing import Any
 
+from mj_manipulator.apps.console_safety import SafeConsole, background, install
+
 logger = logging.getLogger(__name__)
 
 _BANNER = """mj_manipulator console — robot: {robot}, scenario: {scenario}, mode: {mode}
   robot.pickup(target=None)   robot.place(destination=None)   robot.go_home()
   robot.find_objects()        robot.holding()                 robot.reset(seed=None)
-  estop()  clear_estop()  release()   ctx (the SimContext)   scenarios()   load(name)
+  estop()  clear_estop()  clear_fault()  release()   ctx (the SimContext)
+  scenarios()  load(name)   bg(fn, *args): run a command in the background (job.result())
+  Ctrl-C during a command E-stops the robot; clear_estop() resumes.
 {functions}"""
 
 
@@ -44,6 +51,10 @@ def build_namespace(robot: Any, ctx: Any, scenario: Any) -> dict[str, Any]:
         """Release the E-stop."""
         ctx.clear_estop()
 
+    def clear_fault() -> None:
+        """Clear a latched fault (and its E-stop) once the robot is healthy again."""
+        ctx.clear_fault()
+
     def release() -> None:
         """Open every gripper and forget held objects."""
         for name in robot.arms:
@@ -60,7 +71,8 @@ def build_namespace(robot: Any, ctx: Any, scenario: Any) -> dict[str, Any]:
         namespace.update(new.bind(robot))
         print(_describe(new.bind(robot)))
 
-    namespace.update(estop=estop, clear_estop=clear_estop, release=release)
+    namespace.update(estop=estop, clear_estop=clear_estop, clear_fault=clear_fault)
+    namespace.update(release=release, bg=background)
     namespace.update(scenarios=scenarios, load=load)
     if scenario is not None:
         namespace.update(scenario.bind(robot))
@@ -88,11 +100,10 @@ def run_console(args: argparse.Namespace) -> int:
         try:
             from IPython.terminal.embed import InteractiveShellEmbed
         except ImportError:
-            import code
-
-            code.interact(banner=banner, local=namespace)
+            SafeConsole(namespace, robot, ctx).interact(banner=banner, exitmsg="")
         else:
             shell = InteractiveShellEmbed(banner1=banner, user_ns=namespace)
+            install(shell, robot, ctx)
             shell()
         ctx.stop_background()
     return 0

@@ -142,6 +142,9 @@ class SimArmController:
         """
         if object_name is not None:
             self._check_releasable(object_name)
+        if getattr(self.ctx, "is_estopped", False):  # the fingers stay shut: so does the record
+            logger.warning("release on %s refused: the E-stop is engaged", self.name)
+            return
         verifier = self.ctx.verifiers.get(self.name)
         if verifier is not None:
             verifier.mark_released()

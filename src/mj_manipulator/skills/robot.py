@@ -236,20 +236,31 @@ class RobotBase:
         )
 
     # ------------------------------------------------------------------ primitives
+    # Every call updates ``last_result``, including refusals and calls that raise (then
+    # its reason names the exception), so a False always comes with a reason.
     def pickup(self, target: str | None = None, *, arm: str | None = None) -> bool:
         """Pick up ``target`` (instance or type name, None = nearest object); True on success."""
-        with self._exclusive():
-            return primitives.pickup(self, target, arm=arm).success
+        return self._run("pickup", lambda: primitives.pickup(self, target, arm=arm))
 
     def place(self, destination: str | None = None, *, arm: str | None = None) -> bool:
         """Place the held object at ``destination`` and verify it got there; True on success."""
-        with self._exclusive():
-            return primitives.place(self, destination, arm=arm).success
+        return self._run("place", lambda: primitives.place(self, destination, arm=arm))
 
     def go_home(self, *, arm: str | None = None) -> bool:
         """Move every arm (or one) to its home configuration; True on success."""
-        with self._exclusive():
-            return primitives.go_home(self, arm=arm).success
+        return self._run("go_home", lambda: primitives.go_home(self, arm=arm))
+
+    def _run(self, name: str, primitive: Callable[[], PrimitiveResult]) -> bool:
+        """Run one primitive owning the simulation; keep its result in ``last_result``."""
+        try:
+            with self._exclusive():
+                result = primitive()
+        except BaseException as exc:
+            reason = "interrupted (Ctrl-C)" if isinstance(exc, KeyboardInterrupt) else repr(exc)
+            self.last_result = PrimitiveResult(False, name, reason=reason)
+            raise
+        self.last_result = result
+        return result.success
 
     def estop(self, reason: str = "E-stop") -> None:
         """Stop all motion now (thread-safe)."""

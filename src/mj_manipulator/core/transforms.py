@@ -7,7 +7,7 @@ import math
 import mujoco
 import numpy as np
 
-from mj_manipulator.core.validation import real_array
+from mj_manipulator.core.validation import is_complex, real_array
 
 _ROTATION_TOL = 1e-6
 _INF = math.inf
@@ -42,6 +42,8 @@ def validate_pose(pose, name: str = "pose") -> np.ndarray:
     else:
         if pose is None or isinstance(pose, (str, bytes)):
             raise TypeError(f"{name} must be a 4x4 array, got {type(pose).__name__}")
+        if is_complex(pose, name):
+            raise TypeError(f"{name} must be real, got a complex array")
         try:
             T = np.asarray(pose, dtype=float)
         except (TypeError, ValueError) as exc:

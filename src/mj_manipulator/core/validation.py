@@ -96,6 +96,14 @@ def choice(value: Any, name: str, choices: Sequence[Any]) -> Any:
     return value
 
 
+def is_complex(value: Any, name: str) -> bool:
+    """True for complex numbers or arrays; a TypeError naming ``name`` for ragged nesting."""
+    try:
+        return bool(np.iscomplexobj(value))
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be a numeric array: {exc}") from exc
+
+
 def real_array(
     value: Any,
     name: str,
@@ -115,7 +123,7 @@ def real_array(
     else:
         if value is None or isinstance(value, (str, bytes)):
             raise TypeError(f"{name} must be a numeric array, got {_kind(value)}")
-        if np.iscomplexobj(value):
+        if is_complex(value, name):
             raise TypeError(f"{name} must be real, got a complex array")
         try:
             arr = np.asarray(value, dtype=float)

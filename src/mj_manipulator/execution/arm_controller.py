@@ -57,6 +57,8 @@ class SimArmController:
         fingers; without it, whatever free body is between both fingers is returned.
         """
         if object_name is not None:
+            if not isinstance(object_name, str):
+                raise TypeError(f"object_name must be a body name (str), got {object_name!r}")
             bid = mujoco.mj_name2id(self.ctx.model, mujoco.mjtObj.mjOBJ_BODY, object_name)
             if bid < 0:
                 raise ValueError(f"object_name: no body named {object_name!r}")

@@ -144,6 +144,8 @@ class JointCommands:
         self._by_name[cmd.name] = cmd
 
     def __getitem__(self, name: str) -> Commanded:
+        if not isinstance(name, str):
+            raise TypeError(f"name must be an arm or entity name (str), got {name!r}")
         try:
             return self._by_name[name]
         except KeyError:

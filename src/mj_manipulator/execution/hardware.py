@@ -217,7 +217,7 @@ class HardwareContext(SimContext):
 
     def arm(self, name: str) -> Any:
         """Per-arm controller whose gripper actions go through the driver."""
-        if name not in self.arms:
+        if not isinstance(name, str) or name not in self.arms:
             raise ValueError(f"unknown arm {name!r}; arms: {sorted(self.arms)}")
         handle = self._arm_handles.get(name)
         if handle is None:

@@ -44,7 +44,7 @@ class OwnershipRegistry:
             self._owners.setdefault(name, None)
 
     def _check(self, name: str) -> None:
-        if name not in self._owners:
+        if not isinstance(name, str) or name not in self._owners:
             raise ValueError(f"unknown arm {name!r}; known: {sorted(self._owners)}")
 
     def acquire(

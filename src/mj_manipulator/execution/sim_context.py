@@ -466,7 +466,7 @@ class SimContext:
 
     def arm(self, name: str) -> Any:
         """Per-arm controller (grasp/release) for ``name``."""
-        if name not in self.arms:
+        if not isinstance(name, str) or name not in self.arms:
             raise ValueError(f"unknown arm {name!r}; arms: {sorted(self.arms)}")
         handle = self._arm_handles.get(name)
         if handle is None:

@@ -114,7 +114,7 @@ def collect(item: Any) -> list[Any]:
         return [item]
     if getattr(item, "success", True) is False:
         return []
-    raise TypeError(f"cannot execute a {type(item).__name__}; expected a Trajectory")
+    raise TypeError(f"item: cannot execute a {type(item).__name__}; expected a Trajectory")
 
 
 class TrajectoryExecution:

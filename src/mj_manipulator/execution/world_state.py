@@ -55,6 +55,8 @@ def set_state(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndarray) -> 
 
 def keyframe_id(model: mujoco.MjModel, name: str) -> int:
     """Id of the keyframe ``name``; a ValueError lists the keyframes when there is none."""
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a keyframe name (str), got {name!r}")
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, name)
     if key < 0:
         names = [model.key(i).name for i in range(model.nkey)]

@@ -99,7 +99,7 @@ def try_retreat(robot: Robot, arm_name: str, distance: float) -> None:
 def arm_order(robot: Robot, arm: str | None, object_name: str | None) -> list[str]:
     """``[arm]`` when one is named, else every arm (nearest base to ``object_name`` first)."""
     if arm is not None:
-        if arm not in robot.arms:
+        if not isinstance(arm, str) or arm not in robot.arms:
             raise ValueError(f"arm: unknown arm {arm!r}; arms: {sorted(robot.arms)}")
         return [arm]
     names = list(robot.arms)

@@ -178,7 +178,7 @@ class RobotBase:
         """Name of the object held by ``arm`` (or by any arm), or None."""
         names = [arm] if arm is not None else list(self.arms)
         for name in names:
-            if name not in self.arms:
+            if not isinstance(name, str) or name not in self.arms:
                 raise ValueError(f"arm: unknown arm {name!r}; arms: {sorted(self.arms)}")
             held = self.grasp_manager.get_grasped_by(name)
             if held:
@@ -198,6 +198,8 @@ class RobotBase:
         With ``upright=False`` an object lying on its side also counts: its centre must then
         sit no higher above the surface than its largest half-extent (plus ``tol``).
         """
+        if not isinstance(object_name, str):
+            raise TypeError(f"object_name must be an object name (str), got {object_name!r}")
         if surface != "worktop":
             raise ValueError(f"surface: unknown surface {surface!r}; surfaces: ['worktop']")
         worktop = self.get_worktop_pose()

@@ -67,7 +67,8 @@ def build_namespace(robot: Any, ctx: Any, scenario: Any) -> dict[str, Any]:
     def load(name: str, seed: int | None = None) -> None:
         """Apply another scenario and bind its functions (pools permitting)."""
         new = load_scenario(name)
-        robot.reset(new, seed=seed)
+        with ctx.paused():  # the background loop must not tick while the scene is rebuilt
+            robot.reset(new, seed=seed)
         namespace.update(new.bind(robot))
         print(_describe(new.bind(robot)))
 

@@ -88,8 +88,8 @@ def seed(value: Any, name: str = "seed") -> int | np.random.Generator | None:
 def choice(value: Any, name: str, choices: Sequence[Any]) -> Any:
     """``value`` when it is one of ``choices``, else a ValueError listing them."""
     try:
-        ok = value in choices
-    except TypeError:  # unhashable against a set-like
+        ok = bool(value in choices)
+    except (TypeError, ValueError):  # unhashable against a set-like, or an array
         ok = False
     if not ok:
         raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")

@@ -8,6 +8,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mj_manipulator.core import validation as check
 from mj_manipulator.scenarios import (
     Scenario,
     ScenarioSpec,
@@ -113,7 +114,7 @@ class TabletopRobot(RobotBase):
         else:
             raise ValueError("reset() needs a scene the first time (name, path or scene dict)")
         self.home_now()
-        rng = np.random.default_rng(seed) if seed is not None else self.rng
+        rng = np.random.default_rng(check.seed(seed)) if seed is not None else self.rng
         self.scene_record = apply_scene(
             self.env, spec, self.get_worktop_pose(), rng, settle_time=0.3
         )

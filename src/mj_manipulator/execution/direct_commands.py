@@ -34,6 +34,7 @@ class DirectCommands:
 
     def set(self, name: str, q: Any, qd: Any, what: str) -> None:
         """Set the target of ``name`` to ``(q, qd)``; ``what`` names the command in refusals."""
+        self._commands[name]  # a TypeError/ValueError for a name that is no arm or entity
         self.set_many({name: (q, qd)}, what, lambda n: "q")
 
     def set_many(

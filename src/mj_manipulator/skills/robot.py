@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.core import validation as check
 from mj_manipulator.skills import primitives
 from mj_manipulator.skills.grasp_sources import CatalogGraspSource, Surface
 from mj_manipulator.skills.primitive_types import bound_context
@@ -54,7 +55,7 @@ class RobotBase:
         self.grasp_manager = grasp_manager
         self.config = config or PrimitiveConfig()
         self.name = name
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(check.seed(seed))
         self.ctx: ExecutionContext | None = None
         self.last_result: PrimitiveResult | None = None
         self.history: list[PrimitiveResult] = []

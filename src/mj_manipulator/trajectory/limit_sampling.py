@@ -96,13 +96,14 @@ def sample_within_limits(
     duration = law.duration
     scale = 1.0
     for _ in range(settings.max_scaling_passes):
-        ticks = max(1, math.ceil(duration * scale / dt - 1e-9))
-        if ticks + 1 > settings.max_samples:
+        periods = duration * scale / dt
+        if not periods + 1 <= settings.max_samples:  # also catches inf
             raise ValueError(
-                f"control_dt {dt:g} s would need {ticks + 1} samples for this "
+                f"control_dt {dt:g} s would need {periods + 1:.3g} samples for this "
                 f"{duration * scale:.4g} s trajectory, more than max_samples "
                 f"({settings.max_samples}); use a longer control_dt"
             )
+        ticks = max(1, math.ceil(periods - 1e-9))
         scale = ticks * dt / duration
         sampled = _sample(geometry, law, scale, ticks + 1, dt, limits, position_limits)
         need = max(sampled.velocity_ratio, math.sqrt(sampled.acceleration_ratio))

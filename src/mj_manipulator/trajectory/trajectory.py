@@ -54,6 +54,9 @@ __all__ = [
 #: Default control period (s): 125 Hz.
 DEFAULT_CONTROL_DT = 0.008
 
+#: Longest control period (s) a trajectory can be sampled at.
+MAX_CONTROL_DT = 1.0
+
 
 def _finite_array(value, name: str, ndim: int) -> np.ndarray:
     """``value`` as a contiguous finite float array of ``ndim`` dimensions."""
@@ -182,7 +185,7 @@ class Trajectory:
         fraction of a percent (about 0.25 % measured on random Franka-like paths).
         A scalar ``t`` gives (dof,) arrays, an array of times gives (len(t), dof) arrays.
         """
-        times = np.asarray(t, dtype=float)
+        times = real_array(t, "t", finite=False)  # complex times are refused, not cast
         if not np.all(np.isfinite(times)):
             raise ValueError("t must be finite")
         flat = np.clip(np.atleast_1d(times).ravel(), 0.0, self.duration)
@@ -304,6 +307,8 @@ def retime_path(
             f"path must have shape (N >= 1, {limits.dof}) to match limits, got {waypoints.shape}"
         )
     control_dt = check.positive(control_dt, "control_dt")
+    if control_dt > MAX_CONTROL_DT:
+        raise ValueError(f"control_dt must be <= {MAX_CONTROL_DT} s, got {control_dt}")
     max_deviation = check.non_negative(max_deviation, "max_deviation")
     deviation_retries = check.integer(deviation_retries, "deviation_retries", minimum=0)
     if settings is not None and not isinstance(settings, RetimingSettings):

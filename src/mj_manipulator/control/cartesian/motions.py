@@ -22,6 +22,7 @@ from mj_manipulator.control.cartesian.types import (
     CartesianStepResult,
     CartesianTermination,
     Executor,
+    control_period,
     steps_within,
 )
 from mj_manipulator.core import validation as check
@@ -109,7 +110,7 @@ class CartesianController(CartesianStepper):
         stays below ``stall_fraction`` of the commanded step for ``stall_steps`` steps.
         """
         v = check.twist(twist)
-        dt = check.positive(dt, "dt")
+        dt = control_period(dt)
         frame = check.choice(frame, "frame", FRAMES)
         max_duration = check.positive(max_duration, "max_duration")
         if max_distance is not None:
@@ -122,7 +123,7 @@ class CartesianController(CartesianStepper):
         speed = linear_speed if use_linear else angular_speed
         unit = (v[:3] if use_linear else v[3:]) / speed
         apply = self._resolve_executor(executor)
-        max_steps = steps_within(max_duration, dt)
+        max_steps = steps_within(max_duration, dt, "max_duration")
         gain = min(self.config.servo_gain, 0.5 / dt)
         w = self._weights
         max_correction = float(np.linalg.norm(v * w))
@@ -241,7 +242,7 @@ class CartesianController(CartesianStepper):
         is within ``tolerance_pos`` metres and ``tolerance_rot`` radians of the target.
         """
         T_target = validate_pose(target_pose, "target_pose")
-        dt = check.positive(dt, "dt")
+        dt = control_period(dt)
         speed = check.positive(speed, "speed")
         angular_speed = check.positive(angular_speed, "angular_speed")
         tolerance_pos = check.positive(tolerance_pos, "tolerance_pos")
@@ -250,7 +251,7 @@ class CartesianController(CartesianStepper):
         gain = self.config.servo_gain if gain is None else check.positive(gain, "gain")
         gain = min(gain, 1.0 / dt)
         apply = self._resolve_executor(executor)
-        max_steps = steps_within(timeout, dt)
+        max_steps = steps_within(timeout, dt, "timeout")
 
         self.reset()
         q = self.arm.get_joint_positions()

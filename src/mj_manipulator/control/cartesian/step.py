@@ -26,6 +26,7 @@ from mj_manipulator.control.cartesian.types import (
     LIMIT_VELOCITY,
     CartesianControllerConfig,
     CartesianStepResult,
+    control_period,
 )
 from mj_manipulator.control.cartesian_qp import make_box_qp_solver
 from mj_manipulator.core import validation as check
@@ -172,14 +173,7 @@ class CartesianStepper:
     def _resolve_q(self, q) -> np.ndarray:
         if q is None:
             return self.arm.env.data.qpos[self._qpos_idx].copy()
-        if isinstance(q, (str, bytes)):
-            raise TypeError(f"q must be an array of {self.dof} joint values")
-        arr = np.array(q, dtype=float)
-        if arr.shape != (self.dof,):
-            raise ValueError(f"q must have shape ({self.dof},), got {arr.shape}")
-        if not np.isfinite(arr).all():
-            raise ValueError(f"q contains NaN or inf: {arr}")
-        return arr
+        return np.array(check.real_array(q, "q", shape=(self.dof,)))
 
     # ------------------------------------------------------------------ bounds
     def _bounds(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -204,7 +198,7 @@ class CartesianStepper:
 
     def velocity_bounds(self, dt: float, q=None) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) joint-velocity box the QP uses at ``q`` (default: live) for ``dt``."""
-        dt = check.positive(dt, "dt")
+        dt = control_period(dt)
         q = self._resolve_q(q)
         box, _, _ = self._bounds(q, dt)
         return -box[1], box[0].copy()
@@ -218,7 +212,7 @@ class CartesianStepper:
         robot; send ``result.q_next`` / ``result.qd`` to it yourself.
         """
         v = check.twist(twist)
-        dt = check.positive(dt, "dt")
+        dt = control_period(dt)
         frame = check.choice(frame, "frame", FRAMES)
         q = self._resolve_q(q)
         self._update_kinematics(q)

@@ -19,6 +19,7 @@ from mj_manipulator.control.cartesian_qp import (
     OsqpSettings,
     ProjectedGradientSettings,
 )
+from mj_manipulator.core import validation as check
 
 #: Frames a twist can be expressed in: world axes, or the end-effector's own axes.
 FRAMES = ("world", "hand")
@@ -30,20 +31,31 @@ LIMIT_VELOCITY = "velocity"
 Executor = Callable[[np.ndarray, np.ndarray], Any]
 
 
+#: Shortest and longest control period (s) a Cartesian step accepts.
+MIN_DT, MAX_DT = 1e-6, 1.0
+
 #: Most control steps one Cartesian motion may take.
 MAX_MOTION_STEPS = 1_000_000
 
 
-def steps_within(duration: float, dt: float) -> int:
+def control_period(dt: Any) -> float:
+    """``dt`` as a float in [MIN_DT, MAX_DT] seconds, or an error naming ``dt``."""
+    dt = check.positive(dt, "dt")
+    if not MIN_DT <= dt <= MAX_DT:
+        raise ValueError(f"dt must be in [{MIN_DT}, {MAX_DT}] s, got {dt}")
+    return dt
+
+
+def steps_within(duration: float, dt: float, name: str = "duration") -> int:
     """Number of whole control periods that fit in ``duration`` (at least one).
 
-    More than ``MAX_MOTION_STEPS`` is a ValueError naming ``dt`` (bounded work).
+    More than ``MAX_MOTION_STEPS`` is a ValueError naming ``name`` and ``dt`` (bounded work).
     """
     ratio = duration / dt
     if ratio > MAX_MOTION_STEPS:
         raise ValueError(
-            f"dt {dt:g} s over {duration:g} s would be {ratio:.3g} control steps, more than "
-            f"{MAX_MOTION_STEPS}; use a longer dt or a shorter duration"
+            f"{name} {duration:g} s at dt {dt:g} s would be {ratio:.3g} control steps, more "
+            f"than {MAX_MOTION_STEPS}; use a longer dt or a shorter {name}"
         )
     return max(1, math.floor(ratio + 1e-9))
 

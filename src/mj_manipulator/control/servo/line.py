@@ -69,7 +69,7 @@ def _follow_line(
     """Drive the commanded EE along ``line`` until its end, a stop reason or the timeout."""
     arm = loop.arm
     T_end = line.pose_at(line.length)
-    max_steps = steps_within(timeout, loop.dt)
+    max_steps = steps_within(timeout, loop.dt, "timeout")
     gain = min(_LINE_GAIN, 0.5 / loop.dt)
     stall = 0
 

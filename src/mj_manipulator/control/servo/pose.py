@@ -96,7 +96,7 @@ def _servo_loop(
 ) -> Outcome:
     """servo_to_pose's loop: one twist from the measured pose error per control period."""
     arm, s = loop.arm, loop.speed
-    max_steps = steps_within(timeout, loop.dt)
+    max_steps = steps_within(timeout, loop.dt, "timeout")
     path = 0.0
     prev = None
     best, since_best, stall = math.inf, 0, 0

@@ -226,3 +226,14 @@ def test_a_loop_tick_that_raises_latches_a_fault_in_simulation(franka_can_scene)
         assert ctx.fault is not None and "sensor model broke" in str(ctx.fault)
         assert ctx.background_running
         ctx.stop_background()
+
+
+def test_hold_during_a_frozen_reading_fault_keeps_the_last_command(make_franka_can_scene):
+    _, arm, driver, ctx = _context(make_franka_can_scene)
+    with ctx:
+        ctx.add_tick_hook(lambda c: driver.inject("frozen") if c.tick_count == 100 else None)
+        assert ctx.execute(_sweep(arm)).status is ExecutionStatus.FAULT
+        held = driver.sent_after_fault[-1].copy()
+        ctx.hold()  # e.g. a primitive's recovery: must not command the stale reading
+        ctx.advance(0.2)
+        np.testing.assert_allclose(driver.sent_after_fault[-1], held, atol=1e-12)

@@ -240,8 +240,11 @@ class SimContext:
 
     # ------------------------------------------------------------------ commands
     def hold(self) -> None:
-        """Hold every arm and entity where it is now; gripper commands are left unchanged."""
-        self._loop.call(self._commanded.hold)
+        """Hold every arm and entity where it is now; gripper commands are left unchanged.
+
+        While a fault says the readings are stale, they hold at their last command instead.
+        """
+        self._loop.call(lambda: self._hold_after_task(None))
 
     def set_target(self, name: str, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Set the joint target of one arm/entity (any thread; tasks call it every tick).
@@ -380,7 +383,7 @@ class SimContext:
         """Latch a fault: E-stop for it and keep refusing motion until :meth:`clear_fault`."""
         self._safe_stop.latch(fault)
 
-    def _hold_after_task(self, names: tuple[str, ...]) -> None:
+    def _hold_after_task(self, names: tuple[str, ...] | None) -> None:
         """Hold the arms of a task that did not succeed (at the command if readings are stale)."""
         fault = self._estop.fault
         if fault is not None and fault.hold_at_command:

@@ -35,6 +35,7 @@ from mj_manipulator.execution.driver_link import DriverLink, HardwareFaultConfig
 from mj_manipulator.execution.estop import Fault
 from mj_manipulator.execution.loopback import LoopbackDriver
 from mj_manipulator.execution.robot_driver import GripperReading, RobotDriver
+from mj_manipulator.execution.safe_stop import hold_joints
 from mj_manipulator.execution.sim_context import SimContext
 from mj_manipulator.execution.tasks import TaskGenerator
 
@@ -163,10 +164,7 @@ class HardwareContext(SimContext):
     def _on_driver_fault(self, fault: Fault) -> None:
         """Latch a driver fault and send the safe stop now, mid-tick if need be."""
         self.latch_fault(fault)
-        if fault.hold_at_command:
-            self._commanded.hold_targets()
-        else:
-            self._commanded.hold()  # the mirror holds only valid readings
+        hold_joints(self._commanded, self._estop)  # the mirror holds only valid readings
         self._commanded.apply()
 
     def _clear_fault(self) -> None:

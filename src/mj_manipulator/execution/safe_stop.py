@@ -11,7 +11,7 @@ released, so no controller keeps a stale claim (or a stale velocity target) acro
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from mj_manipulator.core.results import ExecutionStatus
 from mj_manipulator.execution.commanded import JointCommands
@@ -21,6 +21,16 @@ from mj_manipulator.execution.ownership import OwnershipRegistry
 from mj_manipulator.execution.scheduler import TaskScheduler
 
 logger = logging.getLogger(__name__)
+
+
+def hold_joints(commanded: JointCommands, estop: EStop, names: Iterable[str] | None = None) -> None:
+    """Hold ``names`` (default: all) at rest where they are measured to be, or at their last
+    command while a latched fault says the readings are stale."""
+    fault = estop.fault
+    if fault is not None and fault.hold_at_command:
+        commanded.hold_targets(names)
+    else:
+        commanded.hold(names)
 
 
 class SafeStop:
@@ -82,11 +92,7 @@ class SafeStop:
         generation = estop.generation
         if generation != self._held_generation:
             self._held_generation = generation
-            fault = estop.fault
-            if fault is not None and fault.hold_at_command:
-                self._commanded.hold_targets()
-            else:
-                self._commanded.hold()
+            hold_joints(self._commanded, estop)
             self._ownership.release_all()
             logger.debug("E-stop enforced (generation %d): %s", generation, estop.reason)
         return True

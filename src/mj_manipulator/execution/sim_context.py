@@ -37,7 +37,7 @@ from mj_manipulator.execution.estop import EStop, Fault
 from mj_manipulator.execution.grasp_verifier import GraspState, GraspVerifier, verifier_for_arm
 from mj_manipulator.execution.loop_thread import LoopThread
 from mj_manipulator.execution.ownership import OwnerLevel, OwnershipRegistry
-from mj_manipulator.execution.safe_stop import SafeStop
+from mj_manipulator.execution.safe_stop import SafeStop, hold_joints
 from mj_manipulator.execution.scheduler import TaskScheduler
 from mj_manipulator.execution.sim_config import SimContextConfig
 from mj_manipulator.execution.task_wait import wait_for_task
@@ -114,14 +114,18 @@ class SimContext:
         self._substeps = world_state.substeps_per_tick(model, self.config.control_dt)
         self._estop = EStop()
         self._loop = LoopThread()
-        self._scheduler = TaskScheduler(self.ownership, self._estop, self._hold_after_task)
+        self._scheduler = TaskScheduler(
+            self.ownership,
+            self._estop,
+            lambda names: hold_joints(self._commanded, self._estop, names),
+        )
         self._safe_stop = SafeStop(
             self._estop,
             self._scheduler,
             self._commanded,
             self.ownership,
             self._loop,
-            lambda: self._send_hold(),
+            self._commanded.apply,
         )
         self._loop.on_error = lambda exc: self.latch_fault(
             Fault("tick", f"{type(exc).__name__}: {exc}", self.time)
@@ -244,7 +248,7 @@ class SimContext:
 
         While a fault says the readings are stale, they hold at their last command instead.
         """
-        self._loop.call(lambda: self._hold_after_task(None))
+        self._loop.call(lambda: hold_joints(self._commanded, self._estop))
 
     def set_target(self, name: str, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Set the joint target of one arm/entity (any thread; tasks call it every tick).
@@ -382,18 +386,6 @@ class SimContext:
     def latch_fault(self, fault: Fault) -> None:
         """Latch a fault: E-stop for it and keep refusing motion until :meth:`clear_fault`."""
         self._safe_stop.latch(fault)
-
-    def _hold_after_task(self, names: tuple[str, ...] | None) -> None:
-        """Hold the arms of a task that did not succeed (at the command if readings are stale)."""
-        fault = self._estop.fault
-        if fault is not None and fault.hold_at_command:
-            self._commanded.hold_targets(names)
-        else:
-            self._commanded.hold(names)
-
-    def _send_hold(self) -> None:
-        """Send the hold targets to the executors right away (a hardware context guards it)."""
-        self._commanded.apply()
 
     def clear_estop(self) -> None:
         """Release the E-stop so commands are accepted again (refused while a fault is latched)."""

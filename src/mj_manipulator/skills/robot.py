@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.core import validation as check
 from mj_manipulator.skills import primitives
 from mj_manipulator.skills.grasp_sources import CatalogGraspSource, Surface
 from mj_manipulator.skills.primitive_types import bound_context
@@ -54,7 +55,7 @@ class RobotBase:
         self.grasp_manager = grasp_manager
         self.config = config or PrimitiveConfig()
         self.name = name
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(check.seed(seed))
         self.ctx: ExecutionContext | None = None
         self.last_result: PrimitiveResult | None = None
         self.history: list[PrimitiveResult] = []
@@ -178,7 +179,7 @@ class RobotBase:
         """Name of the object held by ``arm`` (or by any arm), or None."""
         names = [arm] if arm is not None else list(self.arms)
         for name in names:
-            if name not in self.arms:
+            if not isinstance(name, str) or name not in self.arms:
                 raise ValueError(f"arm: unknown arm {name!r}; arms: {sorted(self.arms)}")
             held = self.grasp_manager.get_grasped_by(name)
             if held:
@@ -198,6 +199,8 @@ class RobotBase:
         With ``upright=False`` an object lying on its side also counts: its centre must then
         sit no higher above the surface than its largest half-extent (plus ``tol``).
         """
+        if not isinstance(object_name, str):
+            raise TypeError(f"object_name must be an object name (str), got {object_name!r}")
         if surface != "worktop":
             raise ValueError(f"surface: unknown surface {surface!r}; surfaces: ['worktop']")
         worktop = self.get_worktop_pose()
@@ -236,20 +239,31 @@ class RobotBase:
         )
 
     # ------------------------------------------------------------------ primitives
+    # Every call updates ``last_result``, including refusals and calls that raise (then
+    # its reason names the exception), so a False always comes with a reason.
     def pickup(self, target: str | None = None, *, arm: str | None = None) -> bool:
         """Pick up ``target`` (instance or type name, None = nearest object); True on success."""
-        with self._exclusive():
-            return primitives.pickup(self, target, arm=arm).success
+        return self._run("pickup", lambda: primitives.pickup(self, target, arm=arm))
 
     def place(self, destination: str | None = None, *, arm: str | None = None) -> bool:
         """Place the held object at ``destination`` and verify it got there; True on success."""
-        with self._exclusive():
-            return primitives.place(self, destination, arm=arm).success
+        return self._run("place", lambda: primitives.place(self, destination, arm=arm))
 
     def go_home(self, *, arm: str | None = None) -> bool:
         """Move every arm (or one) to its home configuration; True on success."""
-        with self._exclusive():
-            return primitives.go_home(self, arm=arm).success
+        return self._run("go_home", lambda: primitives.go_home(self, arm=arm))
+
+    def _run(self, name: str, primitive: Callable[[], PrimitiveResult]) -> bool:
+        """Run one primitive owning the simulation; keep its result in ``last_result``."""
+        try:
+            with self._exclusive():
+                result = primitive()
+        except BaseException as exc:
+            reason = "interrupted (Ctrl-C)" if isinstance(exc, KeyboardInterrupt) else repr(exc)
+            self.last_result = PrimitiveResult(False, name, reason=reason)
+            raise
+        self.last_result = result
+        return result.success
 
     def estop(self, reason: str = "E-stop") -> None:
         """Stop all motion now (thread-safe)."""

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from mj_manipulator.core import validation as check
 from mj_manipulator.core.config import KinematicLimits
 from mj_manipulator.core.validation import real_array
 from mj_manipulator.trajectory.retiming import (
@@ -52,6 +53,9 @@ __all__ = [
 
 #: Default control period (s): 125 Hz.
 DEFAULT_CONTROL_DT = 0.008
+
+#: Longest control period (s) a trajectory can be sampled at.
+MAX_CONTROL_DT = 1.0
 
 
 def _finite_array(value, name: str, ndim: int) -> np.ndarray:
@@ -181,7 +185,7 @@ class Trajectory:
         fraction of a percent (about 0.25 % measured on random Franka-like paths).
         A scalar ``t`` gives (dof,) arrays, an array of times gives (len(t), dof) arrays.
         """
-        times = np.asarray(t, dtype=float)
+        times = real_array(t, "t", finite=False)  # complex times are refused, not cast
         if not np.all(np.isfinite(times)):
             raise ValueError("t must be finite")
         flat = np.clip(np.atleast_1d(times).ravel(), 0.0, self.duration)
@@ -302,14 +306,13 @@ def retime_path(
         raise ValueError(
             f"path must have shape (N >= 1, {limits.dof}) to match limits, got {waypoints.shape}"
         )
-    if isinstance(control_dt, bool) or not np.isfinite(control_dt) or control_dt <= 0:
-        raise ValueError(f"control_dt must be a finite number > 0, got {control_dt}")
-    if isinstance(max_deviation, bool) or not np.isfinite(max_deviation) or max_deviation < 0:
-        raise ValueError(f"max_deviation must be a finite number >= 0, got {max_deviation}")
-    if isinstance(deviation_retries, bool) or int(deviation_retries) != deviation_retries:
-        raise TypeError(f"deviation_retries must be an int, got {deviation_retries!r}")
-    if deviation_retries < 0:
-        raise ValueError(f"deviation_retries must be >= 0, got {deviation_retries}")
+    control_dt = check.positive(control_dt, "control_dt")
+    if control_dt > MAX_CONTROL_DT:
+        raise ValueError(f"control_dt must be <= {MAX_CONTROL_DT} s, got {control_dt}")
+    max_deviation = check.non_negative(max_deviation, "max_deviation")
+    deviation_retries = check.integer(deviation_retries, "deviation_retries", minimum=0)
+    if settings is not None and not isinstance(settings, RetimingSettings):
+        raise TypeError(f"settings must be a RetimingSettings, got {type(settings).__name__}")
     if is_valid is not None and not callable(is_valid):
         raise TypeError("is_valid must be callable q -> bool")
     if joint_names is not None and len(joint_names) != limits.dof:

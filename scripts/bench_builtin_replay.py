@@ -10,8 +10,8 @@ point moves more than ``--step`` metres (bounded with the planner's lever arms),
 with the Menagerie model's grasp-aware CollisionChecker.
 
 Prints per robot: problems, plans found, the share of plans collision-free on the Menagerie
-model, the worst penetration of a disallowed contact with the pair involved, and the samples
-checked. Needs the Menagerie (``MENAGERIE_ROOT`` or the mujoco-menagerie cache).
+model, the worst penetration of a disallowed contact with the pair involved, the samples
+checked, and the planner's status for the problems it did not solve. Needs the Menagerie (``MENAGERIE_ROOT`` or the mujoco-menagerie cache).
 
     uv run python scripts/bench_builtin_replay.py
     uv run python scripts/bench_builtin_replay.py --robots franka --scenes 2 --problems 10
@@ -23,6 +23,7 @@ import argparse
 import itertools
 import logging
 import sys
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +49,7 @@ class Tally:
     worst: float = 0.0
     worst_pair: str = "-"
     failures: list[str] = field(default_factory=list)
+    unplanned: Counter[str] = field(default_factory=Counter)
 
 
 def copy_scene(source, target) -> None:
@@ -119,6 +121,7 @@ def replay(name: str, args: argparse.Namespace) -> Tally:
             else:
                 result = arm.plan_to_pose(pose_above(builtin, rng), seed=seed)
             if not result.success:
+                tally.unplanned[getattr(result.status, "name", str(result.status))] += 1
                 continue
             tally.planned += 1
             samples = dense_samples(np.asarray(result.path), lever, args.step)
@@ -164,6 +167,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{name:<8} {t.problems:>8} {t.planned:>7} {t.clean:>7} {100 * share:6.1f}% "
             f"{1e3 * t.worst:>10.2f} {t.samples:>8}  {t.worst_pair}"
         )
+        if t.unplanned:
+            reasons = ", ".join(f"{n} {s}" for s, n in t.unplanned.most_common())
+            print(f"         not planned: {reasons}")
         if t.failures:
             print(f"         in collision on the Menagerie model: {', '.join(t.failures)}")
     return 0

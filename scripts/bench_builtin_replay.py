@@ -11,7 +11,8 @@ with the Menagerie model's grasp-aware CollisionChecker.
 
 Prints per robot: problems, plans found, the share of plans collision-free on the Menagerie
 model, the worst penetration of a disallowed contact with the pair involved, the samples
-checked, and the planner's status for the problems it did not solve. Needs the Menagerie (``MENAGERIE_ROOT`` or the mujoco-menagerie cache).
+checked, and the planner's status for the problems it did not solve. Needs the Menagerie
+(``MENAGERIE_ROOT`` or the mujoco-menagerie cache).
 
     uv run python scripts/bench_builtin_replay.py
     uv run python scripts/bench_builtin_replay.py --robots franka --scenes 2 --problems 10

@@ -198,20 +198,22 @@ class HeadlessBrowser:
         """Click the button labelled ``label`` with the mouse, as a person would.
 
         The mouse goes to the centre of the button's box and clicks without Playwright's
-        wait for a stable layout (several rendered frames, slow on software WebGL); a
-        button outside the window is scrolled to and clicked by the locator instead.
+        wait for a stable layout and for navigations (several rendered frames, slow on
+        software WebGL); a button outside the window is first scrolled into view.
         """
         locator = self.button(label)
         box = locator.bounding_box(timeout=timeout * 1000)
-        page = self._page()
-        inside = box is not None and (
-            0 <= box["x"] + box["width"] / 2 < self.viewport["width"]
-            and 0 <= box["y"] + box["height"] / 2 < self.viewport["height"]
-        )
-        if not inside or box is None:
-            locator.click(timeout=timeout * 1000)
-            return
-        page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        if box is None or not self._inside(box):
+            locator.scroll_into_view_if_needed(timeout=timeout * 1000)
+            box = locator.bounding_box(timeout=timeout * 1000)
+        if box is None or not self._inside(box):
+            raise RuntimeError(f"button {label!r} cannot be brought into the window")
+        self._page().mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+
+    def _inside(self, box: dict[str, float]) -> bool:
+        """Whether the centre of ``box`` lies in the window."""
+        x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        return 0 <= x < self.viewport["width"] and 0 <= y < self.viewport["height"]
 
     def screenshot(self, path: str | Path | None = None, *, timeout: float = 120.0) -> np.ndarray:
         """Screenshot of the page as an (H, W, 3) array (also written to ``path``).

@@ -92,12 +92,12 @@ def only_nasty_numbers():
 
 # ---------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
-def rig(panda_dir):
+def rig():
     """The bundled Franka with a can, in a physics SimContext, plus its controllers."""
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
     logging.getLogger("mj_manipulator").setLevel(logging.ERROR)
-    robot = build_franka_robot({"objects": {"can": 1}}, seed=0)
+    robot = build_franka_robot({"objects": {"can": 1}}, seed=0, model="builtin")
     arm = robot.arms["franka"]
     env = robot.env
     with SimContext(

@@ -216,7 +216,7 @@ def test_a_writable_report_path_is_left_as_it_was(tmp_path):
     assert not (tmp_path / "new.json").exists()
 
 
-def test_a_scenario_that_calls_sys_exit_is_reported(tmp_path, capsys, panda_dir):
+def test_a_scenario_that_calls_sys_exit_is_reported(tmp_path, capsys):
     exits = tmp_path / "exits.py"
     exits.write_text(
         "import sys\n"

@@ -82,7 +82,7 @@ class _Session:
             self._reader.join(2.0)
 
 
-def test_ctrl_c_during_a_scenario_estops_and_the_prompt_keeps_working(panda_dir):
+def test_ctrl_c_during_a_scenario_estops_and_the_prompt_keeps_working():
     argv = ["--scenario", "recycling", "--kinematic", "--seed", "2"]
     session = _Session(argv, SESSION)
     assert session.wait_for("READY", 180), session.text[-3000:]

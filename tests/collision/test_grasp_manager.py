@@ -164,10 +164,10 @@ def test_registered_arms_are_the_only_holders(env):
         gm.register_arm("")
 
 
-def test_an_arm_built_with_a_grasp_manager_registers_itself(panda_dir):
+def test_an_arm_built_with_a_grasp_manager_registers_itself(builtin_panda):
     from conftest import build_franka_can_scene
 
-    env, arm = build_franka_can_scene(panda_dir)
+    env, arm = build_franka_can_scene(builtin_panda)
     gm = GraspManager(env.model, env.data)
     from mj_manipulator.model.arm import Arm
 

@@ -138,8 +138,8 @@ def test_estop_from_another_thread_stops_a_running_trajectory_within_a_tick(fran
 
 
 @pytest.fixture
-def robot_and_arm(panda_dir):
+def robot_and_arm():
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
-    robot = build_franka_robot({"objects": {"can": 1}}, seed=0)
+    robot = build_franka_robot({"objects": {"can": 1}}, seed=0, model="builtin")
     return robot, robot.arms["franka"]

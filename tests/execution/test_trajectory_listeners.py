@@ -15,8 +15,8 @@ def ramp(arm, dt, seconds=0.2):
     return Trajectory(t, positions, np.zeros_like(positions), np.zeros_like(positions))
 
 
-def test_listeners_see_each_trajectory_before_it_runs(panda_dir):
-    env, arm = build_franka_can_scene(panda_dir)
+def test_listeners_see_each_trajectory_before_it_runs(builtin_panda):
+    env, arm = build_franka_can_scene(builtin_panda)
     seen = []
 
     def listener(name, trajectory):

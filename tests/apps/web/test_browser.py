@@ -79,7 +79,7 @@ class Live:
 
 
 @pytest.fixture(scope="module")
-def live(chromium, panda_dir, tmp_path_factory):
+def live(chromium, tmp_path_factory):
     from mj_manipulator.demos.franka_setup import build_franka_robot
     from mj_manipulator.scenarios import load_scenario
 

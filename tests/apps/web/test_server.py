@@ -22,8 +22,8 @@ def short_trajectory(arm, dt, seconds=0.4):
 
 
 @pytest.fixture
-def scene(panda_dir):
-    env, arm = build_franka_can_scene(panda_dir)
+def scene(builtin_panda):
+    env, arm = build_franka_can_scene(builtin_panda)
     with SimContext(env.model, env.data, {"franka": arm}, physics=False) as ctx:
         yield ctx, arm
 

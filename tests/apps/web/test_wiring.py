@@ -15,7 +15,7 @@ def run_cli(*argv, stdin=None, timeout=240):
     )
 
 
-def test_a_headless_run_can_be_watched(panda_dir):
+def test_a_headless_run_can_be_watched():
     proc = run_cli(
         *("--scenario", "recycling", "--run", "sort_one", "--kinematic", "--seed", "1"),
         *("--viewer", "web", "--port", "0"),
@@ -34,7 +34,7 @@ exit()
 """
 
 
-def test_the_console_starts_the_viewer(panda_dir, tmp_path):
+def test_the_console_starts_the_viewer(tmp_path):
     proc = run_cli(
         *("--scenario", "recycling", "--kinematic", "--viewer", "web", "--port", "0"),
         *("--record-dir", str(tmp_path)),

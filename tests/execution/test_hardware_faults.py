@@ -192,9 +192,13 @@ def test_a_fault_in_the_background_loop_leaves_the_loop_running(make_franka_can_
     with ctx:
         ctx.start_background(realtime=False)
         results = []
-        worker = threading.Thread(target=lambda: results.append(ctx.execute(_sweep(arm))))
+        start = ctx.tick_count
+        # 32 s of motion, so the fault lands mid-move however fast the unpaced loop ticks
+        worker = threading.Thread(target=lambda: results.append(ctx.execute(_sweep(arm, 4000))))
         worker.start()
-        time.sleep(0.3)
+        deadline = time.monotonic() + 10.0
+        while ctx.tick_count < start + 50 and time.monotonic() < deadline:
+            time.sleep(0.001)
         driver.inject("raise_read")
         worker.join(20.0)
         assert results and results[0].status is ExecutionStatus.FAULT

@@ -23,7 +23,8 @@ class LoopbackDriver:
     """A RobotDriver played by an independent MuJoCo physics simulation ("the real robot").
 
     ``arms`` are Arms built on a model with the same structure as ``world_model``; only their
-    names, indices and grippers are used, re-bound to the loopback's own data.
+    names, indices and grippers are used, re-bound to the loopback's own data. ``entities``
+    (e.g. a ``LinearBase``) are played the same way, by their joint indices and actuators.
     """
 
     def __init__(
@@ -34,6 +35,7 @@ class LoopbackDriver:
         world_data: mujoco.MjData | None = None,
         realtime: bool = False,
         wrench_sensors: Mapping[str, tuple[str, str]] | None = None,
+        entities: Mapping[str, Any] | None = None,
     ) -> None:
         self.model = copy.deepcopy(world_model)
         self.data = mujoco.MjData(self.model)
@@ -45,7 +47,7 @@ class LoopbackDriver:
         self._joints: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._executors: dict[str, PhysicsExecutor] = {}
         self._grippers: dict[str, Any] = {}
-        for name, arm in arms.items():
+        for name, arm in {**dict(entities or {}), **dict(arms)}.items():
             qpos = np.asarray(arm.joint_qpos_indices, dtype=int)
             qvel = np.asarray(arm.joint_qvel_indices, dtype=int)
             self._joints[name] = (qpos, qvel)

@@ -1,9 +1,13 @@
 """Trajectory execution: what ``ctx.execute`` accepts, which arm runs it, the task that plays it.
 
 ``execute`` takes a ``Trajectory`` (anything with ``positions`` and ``timestamps``), a list of
-them, an object holding them (``base_trajectory``, ``trajectory``, ``trajectories``; the base
-runs first), or a planning result (anything with ``success`` and an (N, dof) ``path``, such
-as :class:`~mj_manipulator.planning.result.PlanningResult`). A successful planning result is
+them, an object holding them (``base_trajectory``, ``trajectory``, ``trajectories``,
+``arm_trajectories`` by arm name, as in a
+:class:`~mj_manipulator.trajectory.plan_result.PlanResult`; the base runs first and the
+parts run in order, stopping at the first that fails; one with ``success=False`` moves
+nothing and ends ``FAILED`` with its ``message``), or a planning result (anything with
+``success`` and an (N, dof) ``path``, such as
+:class:`~mj_manipulator.planning.result.PlanningResult`). A successful planning result is
 retimed with its arm's own limits and collision checker (``arm.retime``); a failed one is
 reported as ``FAILED`` with the planner's message and nothing moves.
 
@@ -111,15 +115,20 @@ def collect(item: Any) -> list[Any]:
     base = getattr(item, "base_trajectory", None)
     arm = getattr(item, "trajectory", None)
     many = getattr(item, "trajectories", None)
+    by_arm = getattr(item, "arm_trajectories", None)
     out = collect(base) + collect(arm)
-    if many is not None:
+    if many is not None and not callable(many):
         out += collect(list(many))
+    if isinstance(by_arm, Mapping):
+        out += collect(list(by_arm.values()))
     if out:
         return out
     if is_planning_result(item):
         return [item]
     if getattr(item, "success", True) is False:
         return []
+    if isinstance(by_arm, Mapping) or hasattr(item, "base_trajectory"):
+        return []  # an empty plan
     raise TypeError(f"item: cannot execute a {type(item).__name__}; expected a Trajectory")
 
 
@@ -161,6 +170,11 @@ class TrajectoryExecution:
         if arm is not None and (not isinstance(arm, str) or arm not in self._host.arms):
             raise ValueError(f"arm: unknown arm {arm!r}; arms: {sorted(self._host.arms)}")
         timeout = check.optional_positive(timeout, "timeout")
+        if not is_trajectory(item) and getattr(item, "success", True) is False:
+            # a failed plan moves nothing, whatever parts it holds
+            silent = not getattr(item, "message", "") and getattr(item, "status", None) is None
+            message = "nothing to execute" if silent else planning_failure_message(item)
+            return ExecutionResult(ExecutionStatus.FAILED, message)
         steps = collect(item)
         if not steps:
             return ExecutionResult(ExecutionStatus.FAILED, "nothing to execute")

@@ -10,6 +10,11 @@ from typing import Any
 ROBOTS: dict[str, tuple[str, str, str]] = {
     "franka": ("Franka", "mj_manipulator.demos.franka_setup", "build_franka_robot"),
     "iiwa14": ("iiwa14", "mj_manipulator.demos.iiwa14_setup", "build_iiwa14_robot"),
+    "franka_lift": (
+        "Franka on a lift",
+        "mj_manipulator.demos.franka_lift_setup",
+        "build_franka_lift_robot",
+    ),
 }
 
 

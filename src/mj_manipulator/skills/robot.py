@@ -56,6 +56,8 @@ class RobotBase:
         self.config = config or PrimitiveConfig()
         self.name = name
         self.rng = np.random.default_rng(check.seed(seed))
+        #: Controllable entities beside the arms (e.g. a LinearBase), commanded by sessions.
+        self.entities: dict[str, Any] = {}
         self.ctx: ExecutionContext | None = None
         self.last_result: PrimitiveResult | None = None
         self.history: list[PrimitiveResult] = []
@@ -71,6 +73,15 @@ class RobotBase:
     def reset(self, scene: Any = None, *, seed: int | None = None) -> Any:
         """Put the robot home and (re)apply a scene; returns what was spawned."""
         raise NotImplementedError(f"{type(self).__name__} must implement reset(scene)")
+
+    def position_base(self, primitive: str, target: str | None, arm: str | None) -> None:
+        """Hook run before every pickup and place: move a movable base into reach of the goal.
+
+        ``primitive`` is ``"pickup"`` or ``"place"``, ``target`` and ``arm`` its arguments.
+        The default does nothing (a fixed base); a robot on a lift or rail overrides it
+        (see ``demos/franka_lift_setup.py``). It must not raise: the primitive that follows
+        reports what is out of reach.
+        """
 
     # ------------------------------------------------------------------ context
     def bind(self, ctx: ExecutionContext) -> None:
@@ -88,6 +99,7 @@ class RobotBase:
             self.env.model,
             self.env.data,
             self.arms,
+            entities=self.entities,
             physics=physics,
             viewer=viewer,
             realtime=realtime,
@@ -243,11 +255,19 @@ class RobotBase:
     # its reason names the exception), so a False always comes with a reason.
     def pickup(self, target: str | None = None, *, arm: str | None = None) -> bool:
         """Pick up ``target`` (instance or type name, None = nearest object); True on success."""
-        return self._run("pickup", lambda: primitives.pickup(self, target, arm=arm))
+        def run() -> PrimitiveResult:
+            self.position_base("pickup", target, arm)
+            return primitives.pickup(self, target, arm=arm)
+
+        return self._run("pickup", run)
 
     def place(self, destination: str | None = None, *, arm: str | None = None) -> bool:
         """Place the held object at ``destination`` and verify it got there; True on success."""
-        return self._run("place", lambda: primitives.place(self, destination, arm=arm))
+        def run() -> PrimitiveResult:
+            self.position_base("place", destination, arm)
+            return primitives.place(self, destination, arm=arm)
+
+        return self._run("place", run)
 
     def go_home(self, *, arm: str | None = None) -> bool:
         """Move every arm (or one) to its home configuration; True on success."""

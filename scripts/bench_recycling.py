@@ -3,6 +3,7 @@
     uv run python scripts/bench_recycling.py                 # 10 seeds, both robots, physics
     uv run python scripts/bench_recycling.py --kinematic --seeds 5
     uv run python scripts/bench_recycling.py --robots franka --seeds 3 --json out.json
+    uv run python scripts/bench_recycling.py --robots franka_lift   # the tote on a high shelf
 
 Prints one row per run and a summary table with totals, crashes and the median wall time
 per can (the headless run, robot construction included); a progress bar over the runs goes
@@ -26,7 +27,9 @@ from mj_manipulator.apps.cli import run_scenario
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--robots", nargs="+", default=["franka", "iiwa14"])
+    parser.add_argument(
+        "--robots", nargs="+", default=["franka", "iiwa14"], help="e.g. franka iiwa14 franka_lift"
+    )
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--kinematic", action="store_true")
@@ -50,20 +53,22 @@ def main(argv: list[str] | None = None) -> int:
             per_can = report.wall_time / max(1, report.total)
             rows.append((robot, seed, report.placed, report.total, report.error, per_can))
             tqdm.write(
-                f"{robot:<8} {mode:<9} seed {seed:>3}: {report.placed}/{report.total} in the tote, "
+                f"{robot:<11} {mode:<9} seed {seed:>3}: {report.placed}/{report.total} in the tote,"
+                " "
                 f"{per_can:.2f} s/can, {len(report.failures)} failed attempts"
                 + (f", CRASH {report.error}" if report.error else "")
             )
             bar.update()
     print()
-    print(f"{'robot':<8} {'mode':<9} {'runs':>4} {'placed':>9} {'crashes':>7} {'median s/can':>12}")
+    header = f"{'robot':<11} {'mode':<9} {'runs':>4} {'placed':>9} {'crashes':>7}"
+    print(f"{header} {'median s/can':>12}")
     for robot in args.robots:
         mine = [r for r in rows if r[0] == robot]
         placed, total = sum(r[2] for r in mine), sum(r[3] for r in mine)
         crashes = sum(1 for r in mine if r[4])
         med = statistics.median(r[5] for r in mine)
         print(
-            f"{robot:<8} {mode:<9} {len(mine):>4} {placed:>4}/{total:<4} {crashes:>7} {med:>12.2f}"
+            f"{robot:<11} {mode:<9} {len(mine):>4} {placed:>4}/{total:<4} {crashes:>7} {med:>12.2f}"
         )
     if args.json:
         with open(args.json, "w") as fh:

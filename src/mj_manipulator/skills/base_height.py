@@ -35,6 +35,9 @@ __all__ = ["BaseHeightChoice", "BaseHeightChooser", "BaseHeightSettings"]
 
 logger = logging.getLogger(__name__)
 
+#: Candidate positions closer than this (m) to the current one count as the current one.
+SAME_POSITION = 1e-3
+
 #: A goal: EE poses (world) that must all be reachable, e.g. (pregrasp, grasp).
 PoseGroup = Sequence[np.ndarray]
 
@@ -143,13 +146,9 @@ class BaseHeightChooser:
         groups = [[g] if np.ndim(g) == 2 else list(g) for g in goals]
         current = self.base.get_position()
         cfg = self.settings
-        positions = [current] + [
-            float(p) for p in np.linspace(self.base.lower, self.base.upper, cfg.candidates)
-        ]
-        counts: dict[float, int] = {}
-        for p in positions:
-            if p not in counts:
-                counts[p] = self.reachable(p, groups)
+        grid = np.linspace(self.base.lower, self.base.upper, cfg.candidates)
+        positions = [current] + [float(p) for p in grid if abs(p - current) > SAME_POSITION]
+        counts = {p: self.reachable(p, groups) for p in positions}
         best = max(counts.values())
         here = counts[current]
         if best == 0 or here >= max(1, math.ceil(cfg.stay_fraction * best)):

@@ -255,6 +255,7 @@ class RobotBase:
     # its reason names the exception), so a False always comes with a reason.
     def pickup(self, target: str | None = None, *, arm: str | None = None) -> bool:
         """Pick up ``target`` (instance or type name, None = nearest object); True on success."""
+
         def run() -> PrimitiveResult:
             self.position_base("pickup", target, arm)
             return primitives.pickup(self, target, arm=arm)
@@ -263,6 +264,7 @@ class RobotBase:
 
     def place(self, destination: str | None = None, *, arm: str | None = None) -> bool:
         """Place the held object at ``destination`` and verify it got there; True on success."""
+
         def run() -> PrimitiveResult:
             self.position_base("place", destination, arm)
             return primitives.place(self, destination, arm=arm)

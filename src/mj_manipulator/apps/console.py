@@ -10,11 +10,11 @@ in a worker thread so ``estop()`` can be typed while it moves; a primitive that 
 from __future__ import annotations
 
 import argparse
-import inspect
 import logging
 from typing import Any
 
 from mj_manipulator.apps.console_safety import SafeConsole, background, install
+from mj_manipulator.apps.scenario_picker import ScenarioPicker, describe_functions
 
 logger = logging.getLogger(__name__)
 
@@ -22,25 +22,26 @@ _BANNER = """mj_manipulator console — robot: {robot}, scenario: {scenario}, mo
   robot.pickup(target=None)   robot.place(destination=None)   robot.go_home()
   robot.find_objects()        robot.holding()                 robot.reset(seed=None)
   estop()  clear_estop()  clear_fault()  release()   ctx (the SimContext)
-  scenarios()  load(name)   bg(fn, *args): run a command in the background (job.result())
+  scenarios()  load(name or number)   bg(fn, *args): run a command in the background (job.result())
   Ctrl-C during a command E-stops the robot; clear_estop() resumes.
 {functions}"""
 
 
+#: Printed by the plain-Python fallback console.
+NO_IPYTHON = (
+    "(plain Python console: IPython is not installed; for it, "
+    '`uv add "mj-manipulator[console]"` or `pip install ipython`)'
+)
+
+
 def _describe(functions: dict[str, Any]) -> str:
     if not functions:
-        return "  (no scenario loaded: load('recycling'))"
-    lines = []
-    for name, fn in sorted(functions.items()):
-        doc = (inspect.getdoc(getattr(fn, "func", fn)) or "").split("\n")[0]
-        lines.append(f"  {name}()  {doc}")
-    return "scenario functions:\n" + "\n".join(lines)
+        return f"{ScenarioPicker.listing()}\n  (no scenario loaded: load(name) or load(number))"
+    return describe_functions(functions)
 
 
 def build_namespace(robot: Any, ctx: Any, scenario: Any) -> dict[str, Any]:
-    """Names available at the console prompt."""
-    from mj_manipulator.scenarios import list_scenarios, load_scenario
-
+    """Names available at the console prompt (``scenarios()`` and ``load()``: the picker)."""
     namespace: dict[str, Any] = {"robot": robot, "ctx": ctx}
 
     def estop(reason: str = "console E-stop") -> None:
@@ -60,27 +61,19 @@ def build_namespace(robot: Any, ctx: Any, scenario: Any) -> dict[str, Any]:
         for name in robot.arms:
             ctx.arm(name).release()
 
-    def scenarios() -> list[str]:
-        """Names of the available scenarios."""
-        return [i.name for i in list_scenarios()]
+    picker = ScenarioPicker(robot, ctx, namespace, scenario)
 
-    def load(name: str, seed: int | None = None) -> None:
-        """Apply another scenario and bind its functions (pools permitting)."""
-        new = load_scenario(name)
-        with ctx.paused():  # the background loop must not tick while the scene is rebuilt
-            robot.reset(new, seed=seed)
-        namespace.update(new.bind(robot))
-        web = namespace.get("viewer")  # the browser UI, with --viewer web
-        if web is not None:
-            for task, function in new.bind(robot).items():
-                web.add_task(task, function)
-        print(_describe(new.bind(robot)))
+    def scenarios() -> Any:
+        """The available scenarios, numbered (a list of names)."""
+        return picker.scenarios()
+
+    def load(name: str | int, seed: int | None = None) -> None:
+        """Switch to a scenario by name or number: reset the world, bind its functions."""
+        picker.load(name, seed=seed)
 
     namespace.update(estop=estop, clear_estop=clear_estop, clear_fault=clear_fault)
     namespace.update(release=release, bg=background)
     namespace.update(scenarios=scenarios, load=load)
-    if scenario is not None:
-        namespace.update(scenario.bind(robot))
     return namespace
 
 
@@ -112,6 +105,7 @@ def run_console(args: argparse.Namespace) -> int:
         try:
             from IPython.terminal.embed import InteractiveShellEmbed
         except ImportError:
+            banner += f"\n{NO_IPYTHON}"
             SafeConsole(namespace, robot, ctx).interact(banner=banner, exitmsg="")
         else:
             shell = InteractiveShellEmbed(banner1=banner, user_ns=namespace)

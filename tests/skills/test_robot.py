@@ -120,3 +120,31 @@ def test_result_listeners_hear_every_finished_primitive(franka):
     franka.remove_result_listener(heard.append)  # removing twice is fine
     with pytest.raises(TypeError, match="listener"):
         franka.add_result_listener("print")
+
+
+def test_position_base_hook_runs_before_pickup_and_place(franka, monkeypatch):
+    from mj_manipulator.skills import primitives
+    from mj_manipulator.skills.primitive_types import PrimitiveResult
+
+    calls = []
+    monkeypatch.setattr(
+        franka, "position_base", lambda *args: calls.append(("hook", *args)), raising=False
+    )
+    for name in ("pickup", "place"):
+        monkeypatch.setattr(
+            primitives,
+            name,
+            lambda robot, target, *, arm, n=name: (
+                calls.append((n, target, arm)) or PrimitiveResult(True, n)
+            ),
+        )
+    with franka.session(physics=False) as ctx:
+        assert ctx.entities == franka.entities == {}  # a fixed base has no entities
+        assert franka.pickup("can") and franka.place("yellow_tote", arm="franka")
+    assert calls == [
+        ("hook", "pickup", "can", None),
+        ("pickup", "can", None),
+        ("hook", "place", "yellow_tote", "franka"),
+        ("place", "yellow_tote", "franka"),
+    ]
+    RobotBase.position_base(franka, "pickup", None, None)  # the default does nothing

@@ -126,11 +126,11 @@ class BaseHeightChooser:
                 return q
         return None
 
-    def reachable(self, position: float, goals: Sequence[PoseGroup]) -> int:
-        """How many goals (groups of poses) the arm reaches with the base at ``position``."""
+    def reachable(self, position: float, goals: Sequence[PoseGroup] | Sequence[np.ndarray]) -> int:
+        """How many goals (4x4 poses or groups of them) the arm reaches with the base there."""
         q_now = self.arm.get_joint_positions()
         count = 0
-        for group in goals:
+        for group in _groups(goals):
             q_near = q_now
             for pose in group:
                 q = self.ik_at(position, pose, q_near)
@@ -143,7 +143,7 @@ class BaseHeightChooser:
 
     def choose(self, goals: Sequence[PoseGroup] | Sequence[np.ndarray]) -> BaseHeightChoice:
         """The base position to use for ``goals`` (single 4x4 poses or groups of them)."""
-        groups = [[g] if np.ndim(g) == 2 else list(g) for g in goals]
+        groups = _groups(goals)
         current = self.base.get_position()
         cfg = self.settings
         grid = np.linspace(self.base.lower, self.base.upper, cfg.candidates)
@@ -244,3 +244,8 @@ class BaseHeightChooser:
             ctx.advance(0.1)  # let the servo settle before the arm plans from here
         mujoco.mj_forward(self.arm.env.model, self.arm.env.data)
         return True
+
+
+def _groups(goals: Sequence[PoseGroup] | Sequence[np.ndarray]) -> list[list[np.ndarray]]:
+    """Goals as groups of poses (a single 4x4 pose is a group of one)."""
+    return [[g] if np.ndim(g) == 2 else list(g) for g in goals]

@@ -19,6 +19,8 @@ _EXPORTS: dict[str, str] = {
     "KinematicLimits": "mj_manipulator.core.config",
     "PlanningDefaults": "mj_manipulator.core.config",
     "Environment": "mj_manipulator.world.environment",
+    "LinearBase": "mj_manipulator.model.linear_base",
+    "PlanResult": "mj_manipulator.trajectory.plan_result",
     "IKSolver": "mj_manipulator.core.protocols",
     "Gripper": "mj_manipulator.core.protocols",
     "ExecutionContext": "mj_manipulator.core.protocols",

@@ -85,9 +85,9 @@ def add_lift(spec: mujoco.MjSpec, base_body: str = FRANKA_BASE_BODY) -> None:
     joint = body.add_joint()
     joint.name = LIFT_JOINT
     joint.type = mujoco.mjtJoint.mjJNT_SLIDE
-    joint.axis = [0.0, 0.0, 1.0]
+    joint.axis = np.array([0.0, 0.0, 1.0])
     joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-    joint.range = list(LIFT_RANGE)
+    joint.range = np.array(LIFT_RANGE, dtype=float)
     joint.armature = 1.0
     add_servos(
         spec,

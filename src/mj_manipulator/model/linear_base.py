@@ -191,7 +191,7 @@ class LinearBase:
             control_dt=control_dt,
             max_deviation=0.0,
             is_valid=is_valid,
-            position_limits=self.get_joint_limits(),
+            position_limits=([self.lower], [self.upper]),
             entity=self.name,
             joint_names=list(self.config.joint_names),
         )

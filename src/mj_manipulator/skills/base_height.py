@@ -248,4 +248,7 @@ class BaseHeightChooser:
 
 def _groups(goals: Sequence[PoseGroup] | Sequence[np.ndarray]) -> list[list[np.ndarray]]:
     """Goals as groups of poses (a single 4x4 pose is a group of one)."""
-    return [[g] if np.ndim(g) == 2 else list(g) for g in goals]
+    out: list[list[np.ndarray]] = []
+    for goal in goals:
+        out.append([np.asarray(goal)] if np.ndim(goal) == 2 else [np.asarray(p) for p in goal])
+    return out

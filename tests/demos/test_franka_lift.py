@@ -78,3 +78,19 @@ def test_pick_on_the_worktop_and_place_on_the_shelf(robot):
         assert robot.place("yellow_tote"), robot.last_result.reason
         assert robot.lift.get_position() >= 0.25  # the hook raised the lift first
         assert robot.env.object_in_container(held, "yellow_tote_0")
+
+
+def test_shelf_variant_moves_the_container_onto_the_shelf():
+    from mj_manipulator.demos.franka_lift_setup import FRANKA_WORKTOP_CENTRE, shelf_variant
+    from mj_manipulator.scenarios import ScenarioSpec
+
+    spec = ScenarioSpec.from_dict(
+        {"objects": {"can": 2}, "fixtures": {"yellow_tote": [[0.0, 0.45, 0.0]]}, "seed": 4}
+    )
+    moved = shelf_variant(spec)
+    assert dict(moved.objects) == {"can": 2} and moved.seed == 4
+    expected = np.array(SHELF_CENTRE) - np.array(FRANKA_WORKTOP_CENTRE)
+    np.testing.assert_allclose(moved.fixtures["yellow_tote"][0][:3, 3], expected)
+    two = ScenarioSpec.from_dict({"fixtures": {"yellow_tote": [[0, 0.4, 0], [0, -0.4, 0]]}})
+    with pytest.raises(ValueError, match="one container"):
+        shelf_variant(two)

@@ -6,7 +6,7 @@ Built on the Franka setup (same arm, hand, worktop and home pose), plus:
   position servo; gravity compensation covers the whole arm, lift included;
 * a ``LinearBase`` entity named ``"lift"`` that every session commands beside the arm;
 * a shelf cabinet to the robot's left, whose top is too high for the arm to drop into a tote
-  standing on it with the lift down. Scenes keep their meaning: every tote of a scene (the
+  standing on it with the lift down. Scenes keep their meaning: the container of a scene (the
   recycling ``yellow_tote``) is stood on the shelf instead of the worktop, so
   ``--robot franka_lift --scenario recycling`` sorts the worktop cans onto the shelf;
 * before each pickup and place the robot picks the lift height from which the goal is
@@ -115,15 +115,21 @@ def add_shelf(spec: mujoco.MjSpec) -> None:
 
 
 def shelf_variant(spec: ScenarioSpec) -> ScenarioSpec:
-    """The scene with every container fixture stood on the shelf instead of the worktop."""
-    worktop_top = FRANKA_WORKTOP_CENTRE[2]
+    """The scene with its container fixture stood on the shelf instead of the worktop.
+
+    The shelf holds one container; a scene with more is a ValueError.
+    """
+    shelf = np.array(SHELF_CENTRE) - np.array(FRANKA_WORKTOP_CENTRE)  # in the worktop frame
     fixtures: dict[str, Any] = {}
+    containers = 0
     for type_name, poses in spec.fixtures.items():
         if not get_object_type(type_name).is_container:
             fixtures[type_name] = [p.tolist() for p in poses]
             continue
-        shelf = np.array(SHELF_CENTRE) - np.array([*FRANKA_WORKTOP_CENTRE[:2], worktop_top])
+        containers += len(poses)
         fixtures[type_name] = [shelf.tolist() for _ in poses]
+    if containers > 1:
+        raise ValueError(f"the lift robot's shelf holds one container; the scene has {containers}")
     scene = spec.to_dict()
     scene["fixtures"] = fixtures
     return ScenarioSpec.from_dict(scene)

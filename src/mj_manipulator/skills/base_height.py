@@ -214,17 +214,17 @@ class BaseHeightChooser:
             return None
 
     def _goals(self, robot: Any, primitive: str, target: str | None) -> list:
-        if primitive == "pickup":
-            if robot.holding(self.arm.name) is not None:
-                return []
-            objects = robot.find_objects(target)
-            return self.pickup_goals(robot, objects[0]) if objects else []
-        if primitive == "place":
-            held = robot.holding(self.arm.name)
-            if held is None:
-                return []
-            destination = robot.grasp_source.resolve_destination(target)
-            return self.place_goals(robot, held, destination)
+        """Goal poses of the primitive; none for a request the primitive will refuse."""
+        held = robot.holding(self.arm.name)
+        try:
+            if primitive == "pickup" and held is None:
+                objects = robot.find_objects(target)
+                return self.pickup_goals(robot, objects[0]) if objects else []
+            if primitive == "place" and held is not None:
+                destination = robot.grasp_source.resolve_destination(target)
+                return self.place_goals(robot, held, destination)
+        except ValueError as exc:  # an unknown target: the primitive says so
+            logger.debug("no base goals for %s %r: %s", primitive, target, exc)
         return []
 
     def move_to(self, robot: Any, position: float) -> bool:

@@ -78,6 +78,10 @@ def test_pick_on_the_worktop_and_place_on_the_shelf(robot):
         assert robot.place("yellow_tote"), robot.last_result.reason
         assert robot.lift.get_position() >= 0.25  # the hook raised the lift first
         assert robot.env.object_in_container(held, "yellow_tote_0")
+        # TSRs work as goals too: the cans' grasp regions are reachable from here
+        can = robot.find_objects("can")[0]
+        tsrs = [c.tsr for c in robot.grasp_source.get_grasps(can, "franka")]
+        assert robot.choose_base_height(tsrs) == pytest.approx(robot.lift.get_position())
 
 
 def test_shelf_variant_moves_the_container_onto_the_shelf():

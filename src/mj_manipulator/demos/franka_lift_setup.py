@@ -151,9 +151,9 @@ class FrankaLiftRobot(TabletopRobot):
             self._chooser = BaseHeightChooser(self.arms["franka"], self.lift, self.grasp_manager)
         return self._chooser
 
-    def choose_base_height(self, poses: Any) -> float:
-        """The lift position from which the most of ``poses`` (EE, world) are reachable."""
-        return self.base_chooser.choose(poses).position
+    def choose_base_height(self, goals: Any) -> float:
+        """The lift position for ``goals``: EE poses (4x4, world) or TSRs the hand should reach."""
+        return self.base_chooser.choose(goals, self.rng).position
 
     def position_base(self, primitive: str, target: str | None, arm: str | None) -> None:
         """Move the lift to a height from which the pickup or place goal is reachable."""

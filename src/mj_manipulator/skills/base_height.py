@@ -141,9 +141,23 @@ class BaseHeightChooser:
                 count += 1
         return count
 
-    def choose(self, goals: Sequence[PoseGroup] | Sequence[np.ndarray]) -> BaseHeightChoice:
-        """The base position to use for ``goals`` (single 4x4 poses or groups of them)."""
-        groups = _groups(goals)
+    def choose(
+        self, goals: Sequence[Any], rng: np.random.Generator | None = None
+    ) -> BaseHeightChoice:
+        """The base position to use for ``goals``: 4x4 poses, groups of them, or TSRs.
+
+        Each TSR (anything with ``sample(rng)``) stands for ``settings.samples`` poses drawn
+        from it with ``rng`` (default: a generator seeded 0).
+        """
+        rng = np.random.default_rng(0) if rng is None else rng
+        poses: list[Any] = []
+        for goal in goals:
+            sample = getattr(goal, "sample", None)
+            if callable(sample):
+                poses.extend(sample(rng) for _ in range(self.settings.samples))
+            else:
+                poses.append(goal)
+        groups = _groups(poses)
         current = self.base.get_position()
         cfg = self.settings
         grid = np.linspace(self.base.lower, self.base.upper, cfg.candidates)

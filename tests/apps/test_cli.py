@@ -23,7 +23,7 @@ def test_list_scenarios(capsys):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--robot", "ur10"], "unknown robot 'ur10'; robots: franka, iiwa14"),
+        (["--robot", "ur10"], "unknown robot 'ur10'; robots: franka, franka_lift, iiwa14"),
         (["--scenario", "nope"], "unknown scenario 'nope'; scenarios: recycling"),
         (["--run", "sort_all"], "--run needs --scenario"),
         (["--scenario", "recycling", "--report", "x.json"], "--report needs --run"),
@@ -60,7 +60,7 @@ def test_parser_flags():
         ]
     )
     assert (args.robot, args.kinematic, args.seed, args.report) == ("iiwa14", True, 4, "r.json")
-    assert robot_names() == ["franka", "iiwa14"]
+    assert robot_names() == ["franka", "franka_lift", "iiwa14"]
 
 
 def test_headless_run_writes_a_json_report(tmp_path, panda_dir):

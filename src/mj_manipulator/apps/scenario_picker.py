@@ -108,10 +108,13 @@ class ScenarioPicker:
         with self.ctx.paused():  # the background loop must not tick while the scene is rebuilt
             self._release_grasps()
             self.robot.reset(new, seed=seed)
+        web = self.namespace.get("viewer")  # the browser UI, with --viewer web
+        if web is not None:
+            for task in self._bound:
+                web.remove_task(task)
         self._unbind()
         self.scenario = new
         functions = self._bind(new)
-        web = self.namespace.get("viewer")  # the browser UI, with --viewer web
         if web is not None:
             for task, function in functions.items():
                 web.add_task(task, function)

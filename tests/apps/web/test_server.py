@@ -83,3 +83,16 @@ def test_config_is_validated_and_read_from_cli_flags(tmp_path):
     config = config_from_args(args)
     assert (config.port, config.host, config.record_dir) == (9001, "0.0.0.0", str(tmp_path))
     assert make_parser().parse_args(["--realtime"]).realtime
+
+
+def test_task_buttons_are_added_replaced_and_removed(scene):
+    ctx, _ = scene
+    with WebViewer(ctx, tasks={"sort_all": lambda: 1}, config=WebViewerConfig(port=0)) as viewer:
+        viewer.add_task("sort_one", lambda: 2)
+        viewer.add_task("sort_all", lambda: 3)  # same label: the new function, one button
+        assert viewer.task_names == ["sort_all", "sort_one"]
+        viewer.remove_task("sort_all")
+        viewer.remove_task("never_added")
+        assert viewer.task_names == ["sort_one"]
+        assert viewer.tasks.click("sort_one") is None
+        assert viewer.runner.wait(5).result == 2

@@ -44,3 +44,37 @@ def test_the_console_starts_the_viewer(panda_dir, tmp_path):
     assert "web viewer: http://127.0.0.1:" in proc.stdout
     assert "SERVES 200" in proc.stdout
     assert "TASKS ['sort_all', 'sort_one']" in proc.stdout
+
+
+TWO_CANS = '''"""Two cans and no tote (a test scenario)."""
+
+scene = {"objects": {"can": 2}}
+
+
+def count_cans(robot):
+    """How many cans are on the worktop."""
+    return len(robot.find_objects("can"))
+'''
+
+
+def test_switching_scenarios_swaps_the_task_buttons(panda_dir, tmp_path, monkeypatch):
+    from mj_manipulator.apps.scenario_picker import ScenarioPicker
+    from mj_manipulator.apps.web import WebViewer, WebViewerConfig
+    from mj_manipulator.demos.franka_setup import build_franka_robot
+    from mj_manipulator.scenarios import load_scenario
+
+    (tmp_path / "two_cans.py").write_text(TWO_CANS)
+    monkeypatch.setenv("MJ_MANIPULATOR_SCENARIO_PATH", str(tmp_path))
+    recycling = load_scenario("recycling")
+    robot = build_franka_robot(recycling, seed=0)
+    with (
+        robot.session(physics=False) as ctx,
+        WebViewer(ctx, robot=robot, config=WebViewerConfig(port=0)) as viewer,
+    ):
+        namespace = {"viewer": viewer}
+        picker = ScenarioPicker(robot, ctx, namespace, out=lambda _line: None)
+        picker.load("recycling")
+        assert viewer.task_names == ["sort_all", "sort_one"]
+        picker.load("two_cans")
+        assert viewer.task_names == ["count_cans"]
+        assert "sort_all" not in namespace and "count_cans" in namespace

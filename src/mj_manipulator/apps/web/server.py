@@ -209,6 +209,15 @@ class WebViewer:
         """Add a task button that runs ``function()`` on a worker thread."""
         self.tasks.add(name, function)
 
+    def remove_task(self, name: str) -> None:
+        """Remove the task button ``name`` (an unknown name is ignored)."""
+        self.tasks.remove(name)
+
+    @property
+    def task_names(self) -> list[str]:
+        """Labels of the task buttons, in the order they were added."""
+        return list(self.tasks.tasks)
+
     def _task_refusal(self) -> str | None:
         if self.ctx.is_estopped:
             return "the E-stop is engaged; clear it first"

@@ -171,6 +171,13 @@ class TasksPanel:
         button.on_click(lambda event, n=name: self.click(n, getattr(event, "client", None)))
         self.buttons[name] = button
 
+    def remove(self, name: str) -> None:
+        """Remove the button of ``name`` (an unknown name is ignored)."""
+        self.tasks.pop(name, None)
+        button = self.buttons.pop(name, None)
+        if button is not None:
+            button.remove()
+
     def click(self, name: str, client: Any | None = None) -> str | None:
         """What a click on the button of ``name`` does; returns the refusal, if any."""
         refusal = self.runner.run(name, self.tasks[name])

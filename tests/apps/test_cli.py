@@ -24,7 +24,7 @@ def test_list_scenarios(capsys):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--robot", "ur10"], "unknown robot 'ur10'; robots: franka, iiwa14, ur5e"),
+        (["--robot", "ur10"], "unknown robot 'ur10'; robots: franka, franka_lift, iiwa14, ur5e"),
         (["--scenario", "nope"], "unknown scenario 'nope'; scenarios: recycling"),
         (["--run", "sort_all"], "--run needs --scenario"),
         (["--scenario", "recycling", "--report", "x.json"], "--report needs --run"),
@@ -65,7 +65,7 @@ def test_parser_flags():
     assert make_parser().parse_args(["--model", "builtin"]).model == "builtin"
     with pytest.raises(SystemExit):
         make_parser().parse_args(["--model", "meshes"])
-    assert robot_names() == ["franka", "iiwa14", "ur5e"]
+    assert robot_names() == ["franka", "franka_lift", "iiwa14", "ur5e"]
 
 
 def _offline_env(tmp_path) -> dict[str, str]:

@@ -79,18 +79,34 @@ def time_per_call(fn, qs: np.ndarray, repeats: int) -> float:
 
 
 def interleaved(fn_a, fn_b, qs: np.ndarray, repeats: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-call µs of two functions called alternately on the same q (robust to load spikes)."""
+    """Per-call µs of two functions called back to back on the same q (robust to load spikes).
+
+    The order alternates from one configuration to the next (a-b, b-a, ...): the second call
+    on a configuration finds the model's collision data warm in the cache and runs up to
+    4 µs faster (measured), which would otherwise always favour the same side.
+    """
     clock = time.perf_counter_ns
     a, b = [], []
+    first = True
     for _ in range(repeats):
         for q in qs:
-            t0 = clock()
-            fn_a(q)
-            t1 = clock()
-            fn_b(q)
-            t2 = clock()
-            a.append(t1 - t0)
-            b.append(t2 - t1)
+            if first:
+                t0 = clock()
+                fn_a(q)
+                t1 = clock()
+                fn_b(q)
+                t2 = clock()
+                a.append(t1 - t0)
+                b.append(t2 - t1)
+            else:
+                t0 = clock()
+                fn_b(q)
+                t1 = clock()
+                fn_a(q)
+                t2 = clock()
+                b.append(t1 - t0)
+                a.append(t2 - t1)
+            first = not first
     return np.array(a) * 1e-3, np.array(b) * 1e-3
 
 

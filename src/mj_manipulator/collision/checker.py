@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from mj_manipulator.collision.contact_buffer import ContactBuffer
 from mj_manipulator.collision.contact_kinds import (
     ARM,
     DEFAULT_PENETRATION_TOLERANCE,
@@ -140,6 +141,7 @@ class CollisionChecker:
         self._threshold = threshold_table(self.penetration_tolerance)
         self._has_pairs = model.npair > 0
         self._data = mujoco.MjData(model)
+        self._contacts = self._contact_buffer()
         self._mode = mode
         self._grasp_manager = grasp_manager
         self._frozen_qpos: np.ndarray | None = None
@@ -259,10 +261,17 @@ class CollisionChecker:
         logger.debug("checker %r holds %s", self.arm_name, [h.name for h in self._held])
 
     def _flat_pair_table(self, group: np.ndarray) -> np.ndarray | None:
-        """Threshold per (geom1 * ngeom + geom2), or None for models too large for a table."""
+        """Threshold per (geom1 + geom2 * ngeom), or None for models too large for a table."""
         if self.model.ngeom > _MAX_TABLE_GEOMS:
             return None
-        return np.ascontiguousarray(self._threshold[group[:, None], group[None, :]].ravel())
+        return np.ascontiguousarray(self._threshold[group[None, :], group[:, None]].ravel())
+
+    def _contact_buffer(self) -> ContactBuffer | None:
+        """Fast contact view of the private data (not for flex models or without a table)."""
+        m = self.model
+        if m.nflex or m.ngeom > _MAX_TABLE_GEOMS:
+            return None
+        return ContactBuffer(m, self._data)
 
     def _collect_held(self, gm: GraspManager) -> list[HeldObject]:
         names = held_object_names(gm, self._robot_bodies, self.arm_name)
@@ -289,14 +298,19 @@ class CollisionChecker:
 
     def _collides_now(self) -> bool:
         """True when the contacts in the private data contain a collision."""
+        table = self._pair_threshold
+        buffer = self._contacts
+        if buffer is not None and table is not None:
+            hit = buffer.any_below(table)
+            if hit is not None and not (hit and self._has_pairs):
+                return hit  # with explicit pairs a hit is re-checked below (hidden geoms)
         d = self._data
         if d.ncon == 0:
             return False
         con = d.contact
         g1, g2 = con.geom1, con.geom2
-        table = self._pair_threshold
         if table is not None:
-            bad = con.dist < table.take(g1 * self.model.ngeom + g2)
+            bad = con.dist < table.take(g1 + g2 * self.model.ngeom)
         else:
             group = self._geom_group
             bad = con.dist < self._threshold[group[g1], group[g2]]
@@ -307,8 +321,38 @@ class CollisionChecker:
         return bool(bad.any())
 
     def _check(self, q: np.ndarray | None) -> bool:
+        if q is not None:
+            return self.is_valid_unchecked(q)
         d = self._place(q)
         mujoco.mj_collision(self.model, d)
+        return not self._collides_now()
+
+    def is_valid_unchecked(self, q: np.ndarray) -> bool:
+        """:meth:`is_valid` for a ``q`` the caller has checked (a float array of shape (dof,)).
+
+        The planners' inner loops call this; :meth:`_place`, :meth:`_collides_now` and the
+        grasp-state refresh are inlined (each call layer costs about 0.1 µs here).
+        """
+        gm = self._grasp_manager
+        if (-1 if gm is None else gm.version) != self._grasp_version:
+            self._refresh_grasp_state()
+        qpos = self._qpos
+        np.copyto(qpos, self._source_qpos)
+        if self._mocap:
+            for dst, src in self._mocap:
+                np.copyto(dst, src)
+        qpos[self._arm_index] = q
+        m, d = self.model, self._data
+        mujoco.mj_kinematics(m, d)
+        if self._held:
+            move_with_carriers(d, self._held, self._tmp3, self._tmp4)
+            mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        buffer, table = self._contacts, self._pair_threshold
+        if buffer is not None and table is not None:
+            hit = buffer.any_below(table)
+            if hit is not None and not (hit and self._has_pairs):
+                return not hit
         return not self._collides_now()
 
     def _as_q(self, q) -> np.ndarray:
@@ -320,7 +364,7 @@ class CollisionChecker:
     # ------------------------------------------------------------------ public queries
     def is_valid(self, q) -> bool:
         """True when the arm at ``q`` (with held objects) is free of disallowed contacts."""
-        return self._check(self._as_q(q))
+        return self.is_valid_unchecked(self._as_q(q))
 
     def is_valid_batch(self, qs) -> np.ndarray:
         """``is_valid`` for every row of an (N, dof) array; returns a bool array of length N."""
@@ -409,6 +453,7 @@ class CollisionChecker:
         other = CollisionChecker.__new__(CollisionChecker)
         other.__dict__.update(self.__dict__)
         other._data = mujoco.MjData(self.model)
+        other._contacts = other._contact_buffer()
         other._mode = "snapshot"
         other._tmp3 = np.zeros(3)
         other._tmp4 = np.zeros(4)
@@ -431,13 +476,14 @@ class CollisionChecker:
         if self._mode != "snapshot":
             raise TypeError("only snapshot-mode checkers can be pickled; call snapshot() first")
         state = self.__dict__.copy()
-        for key in ("_data", "live_data", "_qpos", "_source_qpos", "_mocap"):
+        for key in ("_data", "live_data", "_qpos", "_source_qpos", "_mocap", "_contacts"):
             state[key] = None
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._data = mujoco.MjData(self.model)
+        self._contacts = self._contact_buffer()
         self._bind_views()
 
     def __repr__(self) -> str:

@@ -146,7 +146,7 @@ class ArmPlanningContext:
         """A CBiRRT bound to this context's checker, certificate, IK and kinematics."""
         return CBiRRT(
             self.space,
-            self.checker.is_valid,
+            self.checker.is_valid_unchecked,
             self.lever_arms,
             certifier=self._certifier,
             ik=None if self.arm.ik_solver is None else self._ik,

@@ -13,14 +13,16 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import toppra
-import toppra.algorithm
-import toppra.constraint
-from toppra.interpolator import AbstractGeometricPath
 
 from mj_manipulator.core.config import KinematicLimits
+from mj_manipulator.core.deferred_import import import_deferring
 from mj_manipulator.trajectory.blended_polyline import BlendedPolyline
 from mj_manipulator.trajectory.retiming_settings import RetimingError, RetimingSettings
+
+#: TOPP-RA's solver needs none of these; its package imports them for plotting and splines.
+TOPPRA_DEFERRED = ("matplotlib", "matplotlib.pyplot", "scipy.interpolate", "scipy.sparse")
+toppra = import_deferring("toppra", TOPPRA_DEFERRED)  # its __init__ imports every submodule
+AbstractGeometricPath = toppra.interpolator.AbstractGeometricPath
 
 
 @dataclass(frozen=True)

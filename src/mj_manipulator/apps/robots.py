@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from mj_manipulator.core import model_cache
+
 #: CLI name -> (display name, setup module, builder function). Add your own with
 #: :func:`register_robot`; the builder is called as ``builder(scenario, seed=seed)``.
 ROBOTS: dict[str, tuple[str, str, str]] = {
@@ -26,8 +28,13 @@ def robot_names() -> list[str]:
 
 
 def build_robot(name: str, scenario: Any = None, *, seed: int | None = None) -> Any:
-    """Build a bundled robot by CLI name, with object pools sized for ``scenario``."""
+    """Build a bundled robot by CLI name, with object pools sized for ``scenario``.
+
+    Its model comes from the compiled-model cache when an earlier run built the same one
+    (:mod:`mj_manipulator.core.model_cache`; ``MJM_MODEL_CACHE=0`` turns that off).
+    """
     if name not in ROBOTS:
         raise ValueError(f"unknown robot {name!r}; robots: {', '.join(robot_names())}")
     _, module, builder = ROBOTS[name]
-    return getattr(importlib.import_module(module), builder)(scenario, seed=seed)
+    with model_cache.enabled():
+        return getattr(importlib.import_module(module), builder)(scenario, seed=seed)

@@ -16,6 +16,7 @@ from collections.abc import Iterable, Mapping, Sequence
 import mujoco
 import numpy as np
 
+from mj_manipulator.core.model_cache import compile_spec
 from mj_manipulator.core.transforms import make_pose, pose_from_pos_quat, validate_pose
 from mj_manipulator.core.validation import integer, vector
 from mj_manipulator.world.objects import add_object_to_spec, get_object_type, object_types
@@ -71,14 +72,15 @@ def compile_with_gravcomp_room(spec: mujoco.MjSpec) -> mujoco.MjModel:
 
     MuJoCo only evaluates gravity compensation when some body had a non-zero ``gravcomp``
     at compile time, so such bodies are compiled with gravcomp 1 and reset afterwards (in
-    both the spec and the model) to their own values.
+    both the spec and the model) to their own values. Inside ``core.model_cache.enabled()``
+    the compiled model may come from the disk cache.
     """
     bodies = _free_catalog_bodies(spec)
     saved = [b.gravcomp for b in bodies]
     for body in bodies:
         body.gravcomp = 1.0
     try:
-        model = spec.compile()
+        model = compile_spec(spec)
     finally:
         for body, value in zip(bodies, saved, strict=True):
             body.gravcomp = value

@@ -86,11 +86,61 @@ CASES = {
 }  # fmt: skip
 
 
+#: Targets for solve_valid / one raw 6-DOF EAIK call (measured interleaved).
+RAW_RATIO_TARGET = {"ur5e": 3.0, "franka": 15.0, "iiwa14": 15.0}
+
+
 def _errors(arm, q, target):
     T = arm.forward_kinematics(q)
     dp = float(np.linalg.norm(T[:3, 3] - target[:3, 3]))
     dr = float(np.linalg.norm(rotation_log(T[:3, :3].T @ target[:3, :3])))
     return dp, dr
+
+
+def _raw_eaik_call(solver, poses):
+    """(robot, inputs): one raw 6-DOF EAIK ``calculate_IK`` call per pose, as the solver makes it.
+
+    6-DOF arms: the world-frame robot on the pose itself. 7-DOF arms: the sub-robot of the
+    locked-joint sweep on the target of the first lock value (end joint locked), or the
+    first locked robot on the base-frame pose (middle joint locked).
+    """
+    if not hasattr(solver, "_sweep"):
+        return None, None
+    sweep = solver._sweep
+    bases = [solver.frame.site_in_base(T).copy() for T in poses]
+    if solver.dof == 6:
+        solver.solve_valid(poses[0])  # builds the world-frame robot
+        robot = solver._world[1]
+        if robot is not None:
+            return robot, [np.array(T) for T in poses]
+        return sweep.robot, bases
+    if hasattr(sweep, "robot"):  # end joint locked: one robot, targets moved per lock value
+        lock_map = sweep._level(0)[1][0]
+        last = sweep.k == sweep.dof - 1
+        return sweep.robot, [T @ lock_map if last else lock_map @ T for T in bases]
+    return sweep._level(0)[0], bases
+
+
+def _time_interleaved(solver, poses, robot, inputs) -> tuple[np.ndarray, np.ndarray]:
+    """Per pose: µs of solve_valid and of one raw EAIK call, back to back, order alternating."""
+    ours, raw = np.empty(len(poses)), np.empty(len(poses))
+    clock = time.perf_counter
+    for i, (T, x) in enumerate(zip(poses, inputs, strict=True)):
+        if i % 2 == 0:
+            t0 = clock()
+            solver.solve_valid(T)
+            t1 = clock()
+            robot.calculate_IK(x)
+            t2 = clock()
+            ours[i], raw[i] = t1 - t0, t2 - t1
+        else:
+            t0 = clock()
+            robot.calculate_IK(x)
+            t1 = clock()
+            solver.solve_valid(T)
+            t2 = clock()
+            raw[i], ours[i] = t1 - t0, t2 - t1
+    return ours * 1e6, raw * 1e6
 
 
 def _time_calls(solver, poses, **kwargs) -> np.ndarray:
@@ -136,15 +186,17 @@ def run_case(key: str, n_poses: int | None, seed: int, repeat: int, check: int) 
     )
     med, p95 = float(np.median(times)), float(np.percentile(times, 95))
     raw = ""
-    if hasattr(solver, "_raw"):  # EAIK: time the C++ calls of the coarse sweep alone
-        q_ref = arm.get_joint_positions()
-        targets = [solver.frame.site_in_base(T).copy() for T in poses]
-        raw_t = []
-        for T_bs in targets:
-            t0 = time.perf_counter()
-            solver._raw(T_bs, 0, q_ref)
-            raw_t.append(time.perf_counter() - t0)
-        raw = f"  EAIK calls alone {1e6 * float(np.median(raw_t)):6.1f} us"
+    robot, inputs = _raw_eaik_call(solver, poses)
+    if robot is not None:  # EAIK: ratio to one raw 6-DOF call, measured in the same loop
+        pairs = [_time_interleaved(solver, poses, robot, inputs) for _ in range(repeat)]
+        ours, single = min(pairs, key=lambda p: float(np.median(p[0])))
+        ratio_raw = float(np.median(ours)) / float(np.median(single))
+        raw = (
+            f"\n    interleaved: solve_valid {float(np.median(ours)):6.1f} us, one raw 6-DOF "
+            f"calculate_IK {float(np.median(single)):5.2f} us, ratio {ratio_raw:5.2f} "
+            f"(per-pose median {float(np.median(ours / single)):5.2f}; target "
+            f"{RAW_RATIO_TARGET.get(key, float('nan')):g})"
+        )
     ratio = med / case.target_us if np.isfinite(case.target_us) else float("nan")
     unit = 1.0 if med < 5000 else 1000.0
     suffix = "us" if unit == 1.0 else "ms"

@@ -270,13 +270,45 @@ class TestSixDofFastPath:
         for q, q_init in pairs:
             target = ur5e.forward_kinematics(q)
             fast = solver.solve_valid(target, q_init=q_init)
-            solver._fast_6 = False
+            solver._fast = False
             try:
                 slow = solver.solve_valid(target, q_init=q_init)
             finally:
-                solver._fast_6 = True
+                solver._fast = True
             assert len(fast) == len(slow)
             np.testing.assert_allclose(np.array(fast), np.array(slow), atol=1e-9)
+
+    @pytest.mark.parametrize("name", ["panda", "iiwa"])
+    def test_seven_dof_matches_the_general_path(self, request, name):
+        # the 7-DOF fast path trusts EAIK's exact rows and de-duplicates while ordering;
+        # the general loop FK-checks, wraps and de-duplicates first: same answer
+        arm = request.getfixturevalue(name)
+        solver = arm.ik_solver
+        lo, hi = arm.get_joint_limits()
+        rng = np.random.default_rng(11)
+        pairs = zip(rng.uniform(lo, hi, (40, 7)), rng.uniform(lo, hi, (40, 7)), strict=True)
+        for k, (q, q_init) in enumerate(pairs):
+            target = arm.forward_kinematics(q)
+            limit = None if k % 3 else 1 + k % 4
+            fast = solver.solve_valid(target, q_init=q_init, max_solutions=limit)
+            solver._fast = False
+            try:
+                slow = solver.solve_valid(target, q_init=q_init, max_solutions=limit)
+            finally:
+                solver._fast = True
+            assert len(fast) == len(slow)
+            np.testing.assert_allclose(np.array(fast), np.array(slow), atol=1e-9)
+
+    def test_seven_dof_duplicates_are_dropped(self, panda):
+        # the locked joint's q_init value can equal a grid value: its rows then repeat
+        solver = panda.ik_solver
+        grid = float(solver._sweep._level(0)[0][3])
+        q = np.array([0.3, -0.4, 0.2, -2.0, 0.1, 1.8, grid])
+        target = panda.forward_kinematics(q)
+        sols = solver.solve_valid(target, q_init=q)
+        stacked = np.array(sols)
+        assert len(drop_duplicate_rows(stacked)) == len(sols)
+        assert np.abs(stacked[0] - q).max() < 1e-9
 
     def test_elbow_just_past_its_limit_is_rejected(self, ur5e):
         # the UR5e elbow range (±3.1415) is 1.8e-4 rad short of 2π: an elbow of 3.14155 has
@@ -290,11 +322,11 @@ class TestSixDofFastPath:
         sols = solver.solve_valid(target, q_init=q)
         assert sols and all(ur5e.within_limits(s) for s in sols)
         assert all(abs(abs(s[2]) - 3.14155) > 1e-6 for s in sols)
-        solver._fast_6 = False
+        solver._fast = False
         try:
             slow = solver.solve_valid(target, q_init=q)
         finally:
-            solver._fast_6 = True
+            solver._fast = True
         np.testing.assert_allclose(np.array(sols), np.array(slow), atol=1e-9)
 
     def test_solves_singular_poses(self, ur5e):

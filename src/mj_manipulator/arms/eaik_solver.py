@@ -17,7 +17,6 @@ middle joint needs one EAIK robot per lock value (0.5-6 ms each to build), built
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Sequence
 
 import mujoco
@@ -41,14 +40,9 @@ from mj_manipulator.arms.ik_frames import (
     check_joint_limits,
     check_pose,
 )
-from mj_manipulator.arms.joint_ranges import (
-    TWO_PI,
-    JointRanges,
-    drop_duplicate_rows,
-    order_by_distance,
-    rows_by_distance,
-)
+from mj_manipulator.arms.joint_ranges import JointRanges, drop_duplicate_rows, order_by_distance
 from mj_manipulator.arms.poe import PoEChain
+from mj_manipulator.arms.solution_order import ReferenceWindows
 from mj_manipulator.core.validation import integer, positive
 
 __all__ = [
@@ -174,12 +168,9 @@ class MuJoCoEAIKSolver:
                 H, P, R6T, k, lower, upper, self.n_lock_samples, max_refinements
             )
         self._max_level = 0 if self.dof == 6 else max_refinements
-        self._fast_6 = self.dof == 6 and self.ranges._all_revolute
-        # caches of the 6-DOF fast path: (reference bytes, window start, q_ref - start,
-        # both tiled per row count)
-        # and (base pose key, world-frame EAIK robot or None)
-        self._window: tuple = (b"", None, None, {})
-        self._ones = np.ones(self.dof)
+        self._fast = self.ranges._all_revolute
+        self._windows = ReferenceWindows(self.ranges) if self._fast else None
+        # cache of the 6-DOF fast path: (base pose key, world-frame EAIK robot or None)
         self._world: tuple = ((b"", b""), None)
 
     # ------------------------------------------------------------------ helpers
@@ -255,8 +246,16 @@ class MuJoCoEAIKSolver:
         pose = check_pose(pose, "pose")
         if max_solutions is not None:
             max_solutions = self._check_max(max_solutions)
-        if self._fast_6 and not aliases:
-            return self._solve_valid_6(pose, q_init, max_solutions)
+        if self._fast and not aliases:
+            if self.dof == 6:
+                return self._solve_valid_6(pose, q_init, max_solutions)
+            return self._solve_valid_7(pose, q_init, max_solutions)
+        return self._solve_valid_general(pose, q_init, max_solutions, aliases)
+
+    def _solve_valid_general(
+        self, pose: np.ndarray, q_init, max_solutions: int | None, aliases: bool
+    ) -> list[np.ndarray]:
+        """``solve_valid`` with every row FK-checked, wrapped, de-duplicated and aliased."""
         T_bs = self.frame.site_in_base(pose)
         q_ref = self._q_ref(q_init)
         for level in range(self._max_level + 1):
@@ -324,42 +323,39 @@ class MuJoCoEAIKSolver:
             Q = Q[~ls]
             if Q.shape[0] == 0:  # e.g. a singular pose: some least-squares rows are exact
                 Q = self._exact(frame.site_in_base(pose), sol.Q[ls])
-        if Q.shape[0] == 0:
-            return []
-        key = (
-            self._qpos.tobytes()
-            if q_init is None
-            else check_configuration(q_init, self.dof, "q_init").tobytes()
-        )
-        window = self._window
-        if key != window[0]:
-            q_ref = np.frombuffer(key, dtype=float)
-            ranges = self.ranges
-            a = np.minimum(np.maximum(q_ref - math.pi, ranges._win_lo), ranges._win_hi)
-            window = self._window = (key, a, q_ref - a, {})
-        # JointRanges.nearest_in_limits and order_by_distance, unrolled: this path is
-        # bound by numpy's per-call cost, which is ~3x lower for operands of one shape
-        # and memory order, so the window start a and q_ref - a are kept tiled per row
-        # count in EAIK's (Fortran) order
-        n = Q.shape[0]
-        tiles = window[3].get(n)
-        if tiles is None:
-            tiles = window[3][n] = (
-                np.asfortranarray(np.tile(window[1], (n, 1))),
-                np.asfortranarray(np.tile(window[2], (n, 1))),
-            )
-        r = Q - tiles[0]
-        np.mod(r, TWO_PI, out=r)  # r - (q_ref - a) is the offset from q_ref
-        out = r + tiles[0]
-        offset = tiles[1]
-        out, kept = self.ranges.fit_narrow(out)
-        if kept is not None:
-            r, offset = r[kept], window[2]
-        if out.shape[0] <= 1:
-            return list(out)
-        r -= offset
-        r *= r
-        return rows_by_distance(out, np.dot(r, self._ones).tolist(), max_solutions)
+        windows = self._windows
+        assert windows is not None  # the fast paths are all-revolute
+        return windows.nearest(Q, self._reference_key(q_init), max_solutions, unique=False)
+
+    def _reference_key(self, q_init) -> bytes:
+        """The bytes of ``q_init`` (checked), or of the arm's live configuration."""
+        if q_init is None:
+            return self._qpos.tobytes()
+        return check_configuration(q_init, self.dof, "q_init").tobytes()
+
+    def _solve_valid_7(self, pose: np.ndarray, q_init, max_solutions: int | None) -> list:
+        """The 7-DOF ``solve_valid``: the locked-joint sweep's exact rows, nearest first.
+
+        Rows EAIK reports as exact are trusted without an FK check, as on the 6-DOF path:
+        ``scripts/benchmark_ik.py`` checks every returned row, and 0 of 476,304 exact rows
+        of the iiwa 14's sweeps (231,480 on the Franka, 145,288 on the xArm 7; refinement
+        level 1 and poses with a straight elbow or wrist included) were off by more than
+        1e-9 (largest error 1.6e-12). The answer is the valid set of the first refinement
+        level that has one, duplicates dropped, each row at its in-limit alias nearest
+        ``q_ref`` (as :meth:`_solve_valid_general` computes it).
+        """
+        T_bs = self.frame.site_in_base(pose)
+        key = self._reference_key(q_init)
+        k = self.fixed_joint_index
+        assert k is not None  # 7-DOF solvers always lock a joint
+        q_lock = float(np.frombuffer(key, dtype=float)[k])
+        windows = self._windows
+        assert windows is not None
+        for level in range(self._max_level + 1):
+            out = windows.nearest(self._sweep.solve(T_bs, level, q_lock), key, max_solutions, True)
+            if out:
+                return out
+        return []
 
     def __repr__(self) -> str:
         lock = "" if self.fixed_joint_index is None else f", locked={self.fixed_joint_index}"

@@ -139,7 +139,7 @@ class _EndJointSweep:
             raise KinematicsNotDecomposableError(
                 f"locking joint {k}: no decomposition ({self.robot.get_kinematic_family()})"
             )
-        self._others = np.array([j for j in range(N) if j != k])
+        self._sub = slice(0, N - 1) if k == N - 1 else slice(1, N)  # the other joints
         self._levels: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._basis = self._lock_basis()
         configs = np.random.default_rng(0).uniform(max(lower, -3.0), min(upper, 3.0), (4, N))
@@ -164,40 +164,43 @@ class _EndJointSweep:
         return np.stack([const, 0.5 * (m0 - m_pi), m_half - const]).reshape(3, 16)
 
     def _level(self, level: int) -> tuple[np.ndarray, np.ndarray]:
-        """Lock values of a level and their weights [1, cos, sin], with one spare row."""
-        if level not in self._levels:
+        """Lock values of a level and their maps, (m,) and (m, 4, 4)."""
+        entry = self._levels.get(level)
+        if entry is None:
             vals = lock_values(self.lower, self.upper, self.n, level)
-            W = np.ones((vals.shape[0] + 1, 3))
-            W[:-1, 1] = np.cos(vals)
-            W[:-1, 2] = np.sin(vals)
-            self._levels[level] = (np.append(vals, np.nan), W)
-        return self._levels[level]
+            W = np.ones((vals.shape[0], 3))
+            W[:, 1] = np.cos(vals)
+            W[:, 2] = np.sin(vals)
+            entry = self._levels[level] = (
+                vals,
+                np.ascontiguousarray((W @ self._basis).reshape(-1, 4, 4)),
+            )
+        return entry
 
     def solve(self, T_bs: np.ndarray, level: int, q_lock: float | None) -> np.ndarray:
         """Exact rows over the level's lock values (plus ``q_lock`` at level 0, in range)."""
-        vals, W = self._level(level)
+        vals, maps = self._level(level)
+        last = self.k == self.dof - 1
+        targets = list(T_bs @ maps if last else maps @ T_bs)
         if q_lock is not None and level == 0 and self.lower <= q_lock <= self.upper:
-            vals, W = vals.copy(), W.copy()
-            vals[-1] = q_lock
-            W[-1, 1], W[-1, 2] = math.cos(q_lock), math.sin(q_lock)
-        else:
-            vals, W = vals[:-1], W[:-1]
-        maps = (W @ self._basis).reshape(-1, 4, 4)
-        targets = T_bs @ maps if self.k == self.dof - 1 else maps @ T_bs
-        robot = self.robot
+            extra = np.dot((1.0, math.cos(q_lock), math.sin(q_lock)), self._basis).reshape(4, 4)
+            targets.append(T_bs @ extra if last else extra @ T_bs)
+            vals = np.append(vals, q_lock)
+        calc = self.robot.calculate_IK
         Qs, LSs = [], []
-        for tgt in targets:
-            sol = robot.calculate_IK(tgt)
+        for target in targets:
+            sol = calc(target)
             Qs.append(sol.Q)
             LSs.append(sol.is_LS)
         counts = [q.shape[0] for q in Qs]
-        if not any(counts):
-            return np.zeros((0, self.dof))
-        exact = ~np.concatenate(LSs)
-        out = np.empty((exact.shape[0], self.dof))
-        out[:, self._others] = np.concatenate([q for q in Qs if q.shape[0]])
+        rows = sum(counts)
+        out = np.empty((rows, self.dof))
+        if rows == 0:
+            return out
+        out[:, self._sub] = np.concatenate(Qs)
         out[:, self.k] = np.repeat(vals, counts)
-        return out[exact]
+        ls = np.concatenate(LSs)
+        return out[~ls] if np.count_nonzero(ls) else out
 
 
 class _RobotBankSweep:
@@ -264,13 +267,13 @@ class _RobotBankSweep:
         Qs, LSs = [], []
         for robot in self._level(level):
             sol = robot.calculate_IK(T_bs)
-            Q = sol.Q
-            if Q.shape[0]:
-                Qs.append(Q)
-                LSs.append(sol.is_LS)
+            Qs.append(sol.Q)
+            LSs.append(sol.is_LS)
         if not Qs:
             return np.zeros((0, self.dof))
-        return np.concatenate(Qs)[~np.concatenate(LSs)]
+        Q = np.concatenate(Qs)
+        ls = np.concatenate(LSs)
+        return Q[~ls] if np.count_nonzero(ls) else Q
 
 
 def make_lock_sweep(

@@ -17,6 +17,7 @@ from mj_manipulator.tsr import (
     rpy_to_matrix,
     wrap_angle,
 )
+from mj_manipulator.tsr import rpy as rpy_mod
 
 BW_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
 
@@ -522,3 +523,57 @@ class TestTemplates:
             TSRTemplate(np.eye(3), np.eye(4), np.zeros((6, 2)))
         with pytest.raises(ValueError, match="T_world_object"):
             template.instantiate(np.zeros((4, 4)))
+
+
+class TestFreeYawClosedForm:
+    """closest_rpy_free_yaw (roll/pitch box, free yaw) against ascent and dense grids."""
+
+    @staticmethod
+    def _boxes(rng, n):
+        for k in range(n):
+            lo = np.array([rng.uniform(-1.2, 0.3), rng.uniform(-1.9, 0.3), rng.uniform(-4.0, 1.0)])
+            hi = lo + np.array([rng.uniform(0.0, 1.6), rng.uniform(0.0, 2.0), 2 * np.pi])
+            if k % 5 == 0:
+                hi[0] = lo[0]  # roll fixed
+            if k % 7 == 0:
+                lo[:2], hi[:2] = [-0.1, -0.1], [0.1, 0.1]  # the upright-carry box
+            yield lo, hi
+
+    def test_never_loses_to_coordinate_ascent(self):
+        rng = np.random.default_rng(21)
+        for lo, hi in self._boxes(rng, 400):
+            Q = random_rotation(rng)
+            if rng.random() < 0.4:  # near the box
+                Q = rpy_mod.rpy_to_matrix(rng.uniform(lo, hi))
+                Q = Q @ rpy_mod.rpy_to_matrix(rng.normal(0.0, 0.1, 3))
+            fast, angle = rpy_mod.closest_rpy_free_yaw(Q, lo, hi)
+            assert np.all(fast >= lo - 1e-12) and np.all(fast <= hi + 1e-12)
+            assert angle == pytest.approx(
+                rpy_mod.rotation_angle(Q, rpy_mod.rpy_to_matrix(fast)), abs=1e-12
+            )
+            _, ascent = rpy_mod.closest_rpy_by_ascent(
+                Q, lo, hi, [a for a in range(3) if hi[a] > lo[a]]
+            )
+            assert angle <= ascent + 1e-10
+
+    def test_matches_a_dense_grid(self):
+        rng = np.random.default_rng(22)
+        for lo, hi in list(self._boxes(rng, 30)):
+            Q = random_rotation(rng)
+            _, angle = rpy_mod.closest_rpy_free_yaw(Q, lo, hi)
+            axes = [np.linspace(lo[i], hi[i], 41 if i < 2 else 181) for i in range(3)]
+            grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+            best = float(rpy_mod._angles(Q, grid).min())
+            assert angle <= best + 1e-10
+            assert best - angle < 0.03  # grid resolution
+
+    def test_inside_the_box_is_exact_and_used_by_closest_rpy_in_box(self):
+        lo, hi = np.array([-0.1, -0.1, -np.pi]), np.array([0.1, 0.1, np.pi])
+        Q = rpy_mod.rpy_to_matrix([0.05, -0.03, 1.0])
+        out, angle = rpy_mod.closest_rpy_in_box(Q, lo, hi)
+        np.testing.assert_allclose(out, [0.05, -0.03, 1.0], atol=1e-12)
+        assert angle < 1e-12
+        tilted = rpy_mod.rpy_to_matrix([0.3, -0.25, 2.0])
+        out, angle = rpy_mod.closest_rpy_in_box(tilted, lo, hi)
+        assert out[0] == pytest.approx(0.1) and out[1] == pytest.approx(-0.1)
+        assert angle == pytest.approx(rpy_mod.rotation_angle(tilted, rpy_mod.rpy_to_matrix(out)))

@@ -4,9 +4,14 @@ Convention: fixed-axis XYZ. A vector is rotated first by ``roll`` about the x ax
 then by ``pitch`` about the (fixed) y axis, then by ``yaw`` about the (fixed) z axis::
 
     R(roll, pitch, yaw) = Rz(yaw) @ Ry(pitch) @ Rx(roll)
+
+Boxes with a free yaw (a yaw span of 2π, as for carrying something upright) have a
+closed form (:func:`closest_rpy_free_yaw`); other boxes use coordinate ascent.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -165,14 +170,17 @@ def _ascend(R_query: np.ndarray, rpy: np.ndarray, lo, hi, free) -> tuple[np.ndar
 def closest_rpy_in_box(R_query, lo, hi) -> tuple[np.ndarray, float]:
     """RPY inside [lo, hi] whose rotation is closest (geodesic angle) to ``R_query``.
 
-    Returns ``(rpy, angle)``. Exact in closed form when at most one angle is free. With two or
-    three free angles: coordinate ascent (each step exact) from both RPY readings of the query;
+    Returns ``(rpy, angle)``. Exact in closed form when at most one angle is free or the yaw
+    is free (:func:`closest_rpy_free_yaw`). Otherwise, with two or three free angles:
+    coordinate ascent (each step exact) from both RPY readings of the query;
     if that does not reach the query itself, also from a 3-per-axis grid of the box, keeping the
     best local optimum (measured to match dense sampling; not a proof of global optimality).
     """
     R_query = np.asarray(R_query, dtype=float)
     lo = np.asarray(lo, dtype=float)
     hi = np.asarray(hi, dtype=float)
+    if hi[2] - lo[2] >= TWO_PI - _FULL_CIRCLE_TOL:
+        return closest_rpy_free_yaw(R_query, lo, hi)
     free = [axis for axis in range(3) if hi[axis] > lo[axis]]
     if len(free) <= 1:
         rpy = lo.reshape(1, 3).copy()
@@ -180,6 +188,11 @@ def closest_rpy_in_box(R_query, lo, hi) -> tuple[np.ndarray, float]:
             theta = _best_single_angle(R_query, rpy, axis)
             rpy[:, axis] = angle_in_interval(theta, lo[axis], hi[axis])
         return rpy[0], rotation_angle(R_query, rpy_to_matrix(rpy[0]))
+    return closest_rpy_by_ascent(R_query, lo, hi, free)
+
+
+def closest_rpy_by_ascent(R_query, lo, hi, free: list[int]) -> tuple[np.ndarray, float]:
+    """:func:`closest_rpy_in_box` by coordinate ascent over the ``free`` axes (any box)."""
     branches = _branch_starts(R_query, lo, hi)
     angles = _angles(R_query, branches)
     if angles.min() <= _INSIDE_ANGLE:
@@ -224,3 +237,97 @@ def _grid_starts(lo, hi, free) -> np.ndarray:
     for col, axis in enumerate(free):
         starts[:, axis] = lo[axis] + grid[:, col] * (hi[axis] - lo[axis])
     return starts
+
+
+# ---------------------------------------------------------------------- free yaw
+def _interval_angle(theta: float, lo: float, hi: float) -> float:
+    """Scalar :func:`angle_in_interval` (the nearest angle of [lo, hi] on the circle)."""
+    width = hi - lo
+    delta = (theta - lo) % TWO_PI
+    if width >= TWO_PI - _FULL_CIRCLE_TOL:
+        return lo + min(delta, width)
+    if delta <= width:
+        return lo + delta
+    return hi if delta - width <= TWO_PI - delta else lo
+
+
+def closest_rpy_free_yaw(R_query, lo, hi) -> tuple[np.ndarray, float]:
+    """:func:`closest_rpy_in_box` for a box whose yaw span is a full circle, in closed form.
+
+    With the query's unit quaternion ``(w, x, y, z)`` and half angles of roll and pitch,
+    the best yaw for given roll ``r`` and pitch ``p`` leaves a squared quaternion product
+
+        F(r, p) = 1/2 + cos p · (a/2 · cos r + b sin r) + c sin p,
+        a = w² + z² - x² - y²,  b = wx + yz,  c = wy - xz,
+
+    and the geodesic angle is ``2 acos(sqrt(F))`` (computed from the two quaternions). For
+    a fixed roll the best pitch in its interval, and for a fixed pitch the best roll, are
+    the interval angles nearest (on the circle) to ``atan2(c, g(r))`` and to
+    ``atan2(b, a/2)`` (or that plus π when ``cos p < 0``), where ``g(r) = a/2 · cos r +
+    b sin r``. The maximum over the box is at an interior critical point or on an edge, so
+    it is among: each roll bound and the two roll critical angles with their best pitch,
+    and each pitch bound (and ±π/2 inside the interval) with its best roll. The yaw is
+    then ``2 atan2(β, α)`` with α, β the two components of that product. All of it is
+    scalar arithmetic: about 20 µs, against 2 ms for the coordinate ascent it replaces.
+    """
+    R = np.asarray(R_query, dtype=float)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    w, x, y, z = _quaternion(r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    a2 = 0.5 * (w * w + z * z - x * x - y * y)
+    b = w * x + y * z
+    c = w * y - x * z
+    r_lo, r_hi, p_lo, p_hi = float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+    r0 = math.atan2(b, a2)
+
+    def best_pitch(r: float) -> float:
+        return _interval_angle(math.atan2(c, a2 * math.cos(r) + b * math.sin(r)), p_lo, p_hi)
+
+    def best_roll(p: float) -> float:
+        return _interval_angle(r0 if math.cos(p) >= 0.0 else r0 + math.pi, r_lo, r_hi)
+
+    rolls = [r_lo, r_hi, _interval_angle(r0, r_lo, r_hi), _interval_angle(r0 + math.pi, r_lo, r_hi)]
+    pitches = [p_lo, p_hi] + [v for v in (0.5 * math.pi, -0.5 * math.pi) if p_lo < v < p_hi]
+    candidates = [(r, best_pitch(r)) for r in rolls] + [(best_roll(p), p) for p in pitches]
+    best, roll, pitch = -1.0, r_lo, p_lo
+    for r, p in candidates:
+        f = math.cos(p) * (a2 * math.cos(r) + b * math.sin(r)) + c * math.sin(p)
+        if f > best:
+            best, roll, pitch = f, r, p
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    sw, sx, sy, sz = cp * cr, cp * sr, sp * cr, -sp * sr
+    alpha = w * sw + x * sx + y * sy + z * sz
+    beta = z * sw + y * sx - x * sy - w * sz
+    yaw = _interval_angle(2.0 * math.atan2(beta, alpha), float(lo[2]), float(hi[2]))
+    cz, sz_ = math.cos(0.5 * yaw), math.sin(0.5 * yaw)  # R(rpy) = Rz(yaw) S: qz(yaw) ⊗ s
+    best_q = (cz * sw - sz_ * sz, cz * sx - sz_ * sy, cz * sy + sz_ * sx, cz * sz + sz_ * sw)
+    return np.array([roll, pitch, yaw]), _angle_between((w, x, y, z), best_q)
+
+
+def _quaternion(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    trace = r00 + r11 + r22
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        return 0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s
+    if r00 > r11 and r00 > r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        return (r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s
+    if r11 > r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        return (r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s
+    s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+    return (r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s
+
+
+def _angle_between(q: tuple[float, ...], r: tuple[float, ...]) -> float:
+    """Geodesic angle between the rotations of unit quaternions ``q`` and ``r``.
+
+    ``4 atan2(|q - r|, |q + r|)`` with ``r`` turned to the hemisphere of ``q``: the
+    chord form stays accurate for tiny angles.
+    """
+    if sum(u * v for u, v in zip(q, r, strict=True)) < 0.0:
+        r = tuple(-v for v in r)
+    minus = math.sqrt(sum((u - v) ** 2 for u, v in zip(q, r, strict=True)))
+    plus = math.sqrt(sum((u + v) ** 2 for u, v in zip(q, r, strict=True)))
+    return 4.0 * math.atan2(minus, plus)

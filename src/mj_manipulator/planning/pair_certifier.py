@@ -18,14 +18,19 @@ tighter for short segments.
 A segment that fails for some pairs is split inside the stretch their end distances leave
 uncovered (into 2 to ``max_pieces`` pieces), and only those pairs are examined on the
 pieces - new samples fill bounds for them alone: a pair that passed on a segment is safe
-on all of it. Lower bounds come from bounding spheres and world-aligned
-boxes; exact distances (``mujoco.mj_geomDistance``, capped at what the test needs) only
-for pairs whose bounds are not enough. Two permanently close links (the Panda's link5 and
-link7 are 2 cm apart) then only need fine samples where the joints between them move.
+on all of it. The pieces of every segment being certified are examined level by level,
+all of a level in one pass of numpy calls (:mod:`~mj_manipulator.planning.pair_motion`
+bounds each (piece, pair) entry; the configuration-free lever arms first, the tighter
+bounds only for the entries those do not clear). Lower bounds come from bounding spheres
+and world-aligned boxes; exact distances (``mujoco.mj_geomDistance``, capped at what the
+test needs) only for pairs whose bounds are not enough. Two permanently close links (the
+Panda's link5 and link7 are 2 cm apart) then only need fine samples where the joints
+between them move.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -36,33 +41,16 @@ import numpy as np
 
 from mj_manipulator.collision.pair_bounds import BoundRows, PairBounds
 from mj_manipulator.planning.joint_space import JointSpace
+from mj_manipulator.planning.pair_motion import PairMotionBound
+from mj_manipulator.planning.pair_samples import (
+    UNFILLED_TWIST,
+    SampleStore,
+    SampleView,
+    cross,
+)
 
-#: Twist arm given to moving geoms a partial sample did not fill: any motion then gets
-#: an enormous first-order bound, so the lever-arm bound decides (sound, looser).
-_UNFILLED_TWIST = 1e30
-
-
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Cross product over the last axis (broadcasting; cheaper than np.cross for small arrays)."""
-    u0, u1, u2 = u[..., 0], u[..., 1], u[..., 2]
-    v0, v1, v2 = v[..., 0], v[..., 1], v[..., 2]
-    return np.stack([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0], axis=-1)
-
-
-class _Sample:
-    """One configuration: per-pair bounds and distances, per-geom axis data (all filled)."""
-
-    __slots__ = ("anchors", "axes", "axis_dist", "exact", "lower", "q", "twist_arm", "upper")
-
-    def __init__(self, q, lower, upper, anchors, axes, axis_dist, twist_arm) -> None:
-        self.q = q
-        self.lower = lower  # (pairs,) lower bounds on the signed distance
-        self.upper = upper  # (pairs,) upper bounds
-        self.exact = np.full(lower.shape[0], np.nan)  # exact distances, filled on demand
-        self.anchors = anchors  # (n, 3) joint anchors
-        self.axes = axes  # (n, 3) joint axes
-        self.axis_dist = axis_dist  # (moving, n) farthest box corner from each axis
-        self.twist_arm = twist_arm  # (moving, n, 3) u_k x (c_m - a_k)
+#: Samples kept between calls (the store and its cache are cleared beyond this).
+_MAX_SAMPLES_KEPT = 4096
 
 
 class _Selection(NamedTuple):
@@ -72,6 +60,16 @@ class _Selection(NamedTuple):
     moving: np.ndarray  # moving geoms (indices into the moving-geom list)
     moving_in_pairs: np.ndarray  # the same geoms as indices into the pair geoms
     all_moving: bool
+
+
+class _Level(NamedTuple):
+    """The (piece, pair) entries of one level of the certification of some segments."""
+
+    ia: np.ndarray  # per piece: store row of its first end
+    ib: np.ndarray  # per piece: store row of its second end
+    segment: np.ndarray  # per piece: index of the segment it belongs to
+    piece: np.ndarray  # per entry: its piece
+    pair: np.ndarray  # per entry: its pair
 
 
 class PairwiseCertifier:
@@ -127,36 +125,47 @@ class PairwiseCertifier:
         self.max_samples = int(max_samples)
         self.allowance = allowance
         self.g1, self.g2 = g1, g2
+        self._g1_list, self._g2_list = g1.tolist(), g2.tolist()
         o1, o2 = geom_owner[g1], geom_owner[g2]
         g_down = np.where(o2 >= o1, g2, g1)
         lo, hi = np.minimum(o1, o2), np.maximum(o1, o2)
         k = np.arange(n)
-        self._mask = ((k[None, :] > lo[:, None]) & (k[None, :] <= hi[:, None])).astype(float)
+        mask = ((k[None, :] > lo[:, None]) & (k[None, :] <= hi[:, None])).astype(float)
         self._moving, self._pair_moving = np.unique(g_down, return_inverse=True)
         self._bounds = PairBounds(model, g1, g2)
         self._pair_geoms = self._bounds.geoms
-        self._R = geom_levers[self._moving]
-        # x @ _suffix: suffix sums Σ_{j>=k} x_j; x @ _strict_prefix: Σ_{j<k} x_j
-        self._suffix = np.tril(np.ones((n, n)))
-        self._strict_prefix = np.triu(np.ones((n, n)), 1)
         # moving geoms as indices into the pair geoms (every moving geom is in some pair)
         self._moving_in_pairs = np.searchsorted(self._pair_geoms, self._moving)
         aabb = model.geom_aabb[self._moving]
         signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
-        self._local_corners = aabb[:, None, :3] + signs[None, :, :] * aabb[:, None, 3:]
-        self._local_corners_t = np.ascontiguousarray(self._local_corners.transpose(0, 2, 1))
-        self._corner_radius = np.linalg.norm(self._local_corners, axis=2).max(axis=1)
+        local = aabb[:, None, :3] + signs[None, :, :] * aabb[:, None, 3:]
+        self._local_corners_t = np.ascontiguousarray(local.transpose(0, 2, 1))
+        hinge = model.jnt_type[joint_ids] == int(mujoco.mjtJoint.mjJNT_HINGE)
+        self._bound = PairMotionBound(
+            geom_levers[self._moving],
+            self._pair_moving,
+            mask,
+            np.linalg.norm(local, axis=2).max(axis=1),
+            hinge,
+        )
         self._every_pair = self._selection(np.arange(g1.size))
-        self._hinge = model.jnt_type[joint_ids] == int(mujoco.mjtJoint.mjJNT_HINGE)
-        self._all_hinges = bool(self._hinge.all())
-        self.first_order = True  # use the first-order (twist) motion bound too
         self.max_pieces = 4  # most pieces one failing segment is split into
         self.queries = 0  # configurations posed
         self.exact_queries = 0  # mj_geomDistance calls
         self._posed_key: bytes | None = None
         self._data: mujoco.MjData | None = None
-        self._cache: dict[bytes, _Sample] = {}
+        self._store = SampleStore(g1.size, self._moving.size, n)
+        self._cache: dict[bytes, int] = {}
         self._certified: set[bytes] = set()
+
+    @property
+    def first_order(self) -> bool:
+        """Use the first-order (twist) motion bound too (default True)."""
+        return self._bound.first_order
+
+    @first_order.setter
+    def first_order(self, value: bool) -> None:
+        self._bound.first_order = bool(value)
 
     def _selection(self, rows: np.ndarray) -> _Selection:
         """Index arrays for filling the bounds of ``rows`` (and of their moving geoms)."""
@@ -176,6 +185,7 @@ class PairwiseCertifier:
     def reset(self) -> None:
         """Forget cached samples (call when the world may have changed)."""
         self._cache.clear()
+        self._store.clear()
         self._certified.clear()
         self._posed_key = None
         self._data = None
@@ -189,35 +199,34 @@ class PairwiseCertifier:
             self.queries += 1
         return self._data
 
-    def sample(self, q: np.ndarray) -> _Sample:
+    def sample(self, q: np.ndarray) -> SampleView:
         """The (cached) sample at ``q``."""
         return self.samples([q])[0]
 
-    def samples(self, qs: Sequence[np.ndarray]) -> list[_Sample]:
-        """The (cached) samples at ``qs``; the new ones are filled in one vectorized pass.
+    def samples(self, qs: Sequence[np.ndarray]) -> list[SampleView]:
+        """The (cached) samples at ``qs``, fully filled (new ones in one vectorized pass)."""
+        return [SampleView(self._store, i) for i in self._sample_rows(qs)]
 
-        Everything but exact distances is computed while the data is posed at each
-        configuration, so later queries on a sample need no re-posing. Filling K samples
-        at once takes the same number of numpy calls as filling one.
-        """
+    def _sample_rows(self, qs: Sequence[np.ndarray]) -> np.ndarray:
+        """Store rows of the cached, fully filled samples at ``qs`` (made when missing)."""
         qs = [np.ascontiguousarray(q, dtype=float) for q in qs]
         keys = [q.tobytes() for q in qs]
-        out: list[_Sample | None] = [self._cache.get(k) for k in keys]
-        new = [i for i, smp in enumerate(out) if smp is None]
+        rows = [self._cache.get(k, -1) for k in keys]
+        new = [i for i, r in enumerate(rows) if r < 0]
         if new:
-            if len(self._cache) > 4096:
-                self._cache.clear()
-            for i, smp in zip(new, self._create([qs[i] for i in new]), strict=True):
-                self._cache[keys[i]] = out[i] = smp
-        return out  # type: ignore[return-value]
+            made = self._create([qs[i] for i in dict.fromkeys(new)])
+            for i, r in zip(dict.fromkeys(new), made, strict=True):
+                self._cache[keys[i]] = int(r)
+            rows = [self._cache[k] for k in keys]
+        return np.array(rows, dtype=int)
 
-    def _create(self, qs: list[np.ndarray], rows: np.ndarray | None = None) -> list[_Sample]:
+    def _create(self, qs: list[np.ndarray], rows: np.ndarray | None = None) -> np.ndarray:
         """Pose each configuration, gather geom and joint frames, fill the bounds at once.
 
-        With ``rows``, only those pairs (and their moving geoms) are filled; the other
-        pairs get the vacuous bounds (-inf, +inf) and their geoms the plain lever arms
-        (axis distance +inf, twist arms 1e30), so a use beyond ``rows`` stays sound: it
-        only falls back to exact distances and the looser motion bound.
+        Returns the new store rows. With ``rows``, only those pairs (and their moving
+        geoms) are filled; the other pairs get the vacuous bounds (-inf, +inf) and their
+        geoms the plain lever arms (axis distance +inf, twist arms 1e30), so a use beyond
+        ``rows`` stays sound: it only falls back to exact distances and the looser bound.
         """
         K, U = len(qs), self._pair_geoms
         n = self.joint_ids.size
@@ -235,12 +244,7 @@ class PairwiseCertifier:
         rot = xmat.reshape(K, U.size, 3, 3)
         axis_dist, twist_arm = self._geom_axis_data(xpos, rot, anchors, axes, sel)
         lower, upper = self._bounds.bounds(xpos, rot, sel.pairs)
-        return [
-            _Sample(
-                qs[i].copy(), lower[i], upper[i], anchors[i], axes[i], axis_dist[i], twist_arm[i]
-            )
-            for i in range(K)
-        ]
+        return self._store.add(np.array(qs), lower, upper, axis_dist, twist_arm, axes)
 
     def _geom_axis_data(self, xpos, rot, anchors, axes, sel) -> tuple[np.ndarray, np.ndarray]:
         """Per sample, moving geom and joint: farthest box corner from the axis, twist arm."""
@@ -261,77 +265,47 @@ class PairwiseCertifier:
             + (a * a).sum(axis=2)[:, None, :]
         )
         perp = np.sqrt(np.maximum(dist2 - along * along, 0.0)).reshape(K, m, 8, -1)
-        twist = _cross(u[:, None, :, :], centre[:, :, None, :] - a[:, None, :, :])
+        twist = cross(u[:, None, :, :], centre[:, :, None, :] - a[:, None, :, :])
         if sel.all_moving:
             return perp.max(axis=2), twist
         n, total = anchors.shape[1], self._moving.size
         axis_dist = np.full((K, total, n), np.inf)
-        twist_arm = np.full((K, total, n, 3), _UNFILLED_TWIST)
+        twist_arm = np.full((K, total, n, 3), UNFILLED_TWIST)
         axis_dist[:, sel.moving] = perp.max(axis=2)
         twist_arm[:, sel.moving] = twist
         return axis_dist, twist_arm
 
-    def _fill_exact(self, s: _Sample, rows: np.ndarray, caps: np.ndarray) -> None:
-        """Exact signed distances (capped) for ``rows`` of sample ``s``."""
-        todo = np.isnan(s.exact[rows])
-        if not todo.any():
-            return
-        d = self._posed(s.q)
-        m = self.model
-        for p, cap in zip(rows[todo], caps[todo], strict=True):
-            self.exact_queries += 1
-            s.exact[p] = mujoco.mj_geomDistance(m, d, int(self.g1[p]), int(self.g2[p]), cap, None)
+    def _fill_exact(self, samples: np.ndarray, pairs: np.ndarray, caps: np.ndarray) -> None:
+        """Exact signed distances (capped) for the (sample, pair) entries not yet filled.
 
-    @staticmethod
-    def _value(s: _Sample, rows: np.ndarray) -> np.ndarray:
-        e = s.exact[rows]
-        return np.where(np.isnan(e), s.lower[rows], e)
-
-    def _motion(self, a: _Sample, b: _Sample, rows: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """Per pair in ``rows``: bound on its distance change along the segment a → b.
-
-        The smaller of (1) Σ_k r_k |Δq_k| with the tightened lever arms, and (2) the
-        first-order bound |v_e| + A/2 at either end e: v_e is the relative rigid-body
-        velocity (per unit segment parameter) of the downstream geom's box, from the
-        twist Σ_k (u_k, u_k × (c - a_k)) Δq_k, and A bounds its rate of change:
-        Σ_k |Δq_k| (2 W_k r_k + S_k) with W_k = Σ_{j<k} |Δq_j| and S_k = Σ_{j>=k} r_j |Δq_j|
-        over the joints between the two geoms.
+        Entries repeating a (sample, pair) keep the largest cap; each sample is posed once.
         """
-        pm = self._pair_moving[rows]
-        R = self._R[pm]
-        mask = self._mask[rows]
-        signed = mask * dq  # Δq_k over the joints that move the pair
-        w = np.abs(signed)
-        Rw = R * w
-        S = Rw @ self._suffix  # Σ_{j>=k} r_j |Δq_j|
-        near = np.minimum(a.axis_dist[pm], b.axis_dist[pm])
-        near += S
-        near -= Rw
-        tight = (
-            np.minimum(R, near, out=near)
-            if self._all_hinges
-            else np.where(self._hinge, np.minimum(R, near), R)
-        )
-        tight *= w
-        l1 = tight.sum(axis=1)
-        if not (self.first_order and self._all_hinges):
-            return l1
-        W = w @ self._strict_prefix  # Σ_{j<k} |Δq_j|
-        W *= 2.0 * R
-        W += S
-        W *= w
-        half_A = 0.5 * W.sum(axis=1)
-        radius = self._corner_radius[pm]
-        # both ends at once: twist arms (2, p, n, 3), joint axes (2, n, 3)
-        v = np.einsum("pk,epkc->epc", signed, np.stack((a.twist_arm[pm], b.twist_arm[pm])))
-        omega = signed @ np.stack((a.axes, b.axes))  # (2, p, 3)
-        v *= v
-        omega *= omega
-        speed = np.sqrt(v.sum(axis=2))
-        speed += np.sqrt(omega.sum(axis=2)) * radius
-        best = speed.min(axis=0)
-        best += half_A
-        return np.minimum(l1, best, out=best)
+        store = self._store
+        todo = np.flatnonzero(np.isnan(store.exact[samples, pairs]))
+        if todo.size == 0:
+            return
+        key = samples[todo] * self.g1.size + pairs[todo]
+        order = np.lexsort((-caps[todo], key))  # by key, the largest cap first
+        key, first = np.unique(key[order], return_index=True)
+        cap = caps[todo][order][first]
+        rows, cols = np.divmod(key, self.g1.size)
+        g1, g2, m, distance = self._g1_list, self._g2_list, self.model, mujoco.mj_geomDistance
+        rows_list, cols_list, caps_list = rows.tolist(), cols.tolist(), cap.tolist()
+        self.exact_queries += len(rows_list)
+        values = []
+        last, d = -1, None
+        for s, p, c in zip(rows_list, cols_list, caps_list, strict=True):
+            if s != last:
+                d, last = self._posed(store.q[s]), s
+            values.append(distance(m, d, g1[p], g2[p], c, None))
+        store.exact[rows, cols] = values
+
+    def _motion(self, a: SampleView, b: SampleView, rows: np.ndarray, dq: np.ndarray):
+        """Per pair in ``rows``: bound on its distance change along the segment a → b."""
+        ia = np.full(rows.size, a.index)
+        ib = np.full(rows.size, b.index)
+        dq_rows = np.broadcast_to(dq, (rows.size, dq.size))
+        return self._bound.tight(self._store, ia, ib, rows, dq_rows)
 
     # ----------------------------------------------------------------- certificate
     def certify_segment(
@@ -346,68 +320,171 @@ class PairwiseCertifier:
         Reasons on failure: a named penetrating pair, ``"timeout"``, or ``"budget"`` when
         more than ``max_samples`` (default: the certifier's) new samples would be needed.
         """
-        space, tol = self.space, self.tolerance
+        return self.certify_segments([(q_a, q_b)], deadline, max_samples)[0]
+
+    def certify_segments(
+        self,
+        segments: Sequence[tuple[np.ndarray, np.ndarray]],
+        deadline: float | None = None,
+        max_samples: int | None = None,
+    ) -> list[tuple[bool, str]]:
+        """(certified, reason) for each straight segment; all are examined together.
+
+        ``max_samples`` bounds the interior samples of each segment.
+        """
         budget = self.max_samples if max_samples is None else int(max_samples)
-        memo = (
-            np.ascontiguousarray(q_a, dtype=float).tobytes()
-            + np.ascontiguousarray(q_b, dtype=float).tobytes()
-        )
-        if memo in self._certified:
-            return True, ""
-        start_queries = self.queries
-        a, b = self.samples([q_a, q_b])
-        all_rows = np.arange(self.g1.size)
-        stack = [(a, b, all_rows)]
-        while stack:
-            a, b, rows = stack.pop()
-            dq = space.difference(a.q, b.q)  # signed: the first-order bound needs directions
-            D = self._motion(a, b, rows, dq)
-            al = self.allowance[rows]
-            need = D - 2.0 * (al + tol)
-            va, vb = self._value(a, rows), self._value(b, rows)
-            bad = va + vb < need
-            # exact distances only where they could settle the pair: lower < need <= upper
-            helpable = bad & (a.upper[rows] + b.upper[rows] >= need)
-            if helpable.any():
-                rb, caps = rows[helpable], np.maximum(D[helpable], 1e-4) + 1e-6
-                self._fill_exact(a, rb, caps)
-                self._fill_exact(b, rb, caps)
-                va, vb = self._value(a, rows), self._value(b, rows)
-                for s, v in ((a, va), (b, vb)):
-                    hit = np.flatnonzero(~np.isnan(s.exact[rows]) & (v + al + tol < 0))
-                    if hit.size:
-                        p = int(rows[hit[0]])
-                        return False, self._pair_name(p, float(v[hit[0]] + al[hit[0]]))
-                bad = va + vb < need
-            if not bad.any():
-                continue
-            idx = np.flatnonzero(bad)
-            w = int(idx[np.argmax(need[idx] - va[idx] - vb[idx])])
-            Dw, da, db = float(D[w]), float(va[w]), float(vb[w])
-            slack = float(al[w]) + tol
-            if self.min_displacement > Dw:
-                return False, f"could not separate pair {self._pair_name(int(rows[w]), None)}"
-            if self.queries - start_queries > budget:
-                return False, "budget"
-            if deadline is not None and time.perf_counter() > deadline:
-                return False, "timeout"
-            # samples spread over the stretch the end distances leave uncovered, as many as
-            # the worst pair's shortfall suggests (2 to max_pieces pieces)
-            cover = da + db + 2.0 * slack
-            cap = self.max_pieces
-            pieces = cap if cover <= 0 else min(max(math.ceil(Dw / cover), 2), cap)
-            lo = min(max((da + slack) / Dw, 0.0), 1.0)
-            hi = min(max(1.0 - (db + slack) / Dw, lo), 1.0)
-            ts = [min(max(lo + (hi - lo) * i / pieces, 0.02), 0.98) for i in range(1, pieces)]
-            sub = rows[idx]
-            # samples inside a segment serve only its failing pairs: fill just those
-            chain = [a, *self._create([a.q + t * dq for t in ts], sub), b]
-            for left, right in zip(chain[-2::-1], chain[:0:-1], strict=True):
-                stack.append((left, right, sub))
+        results: list[tuple[bool, str]] = [(True, "")] * len(segments)
+        memos, todo = [], []
+        for k, (q_a, q_b) in enumerate(segments):
+            memo = (
+                np.ascontiguousarray(q_a, dtype=float).tobytes()
+                + np.ascontiguousarray(q_b, dtype=float).tobytes()
+            )
+            memos.append(memo)
+            if memo not in self._certified:
+                todo.append(k)
+        if not todo:
+            return results
+        if self._store.size > _MAX_SAMPLES_KEPT:
+            self.reset()
+        ends = self._sample_rows([q for k in todo for q in segments[k]])
+        failed = self._certify(ends[0::2], ends[1::2], deadline, budget)
         if len(self._certified) > 65536:
             self._certified.clear()
-        self._certified.add(memo)
-        return True, ""
+        for j, k in enumerate(todo):
+            reason = failed.get(j)
+            if reason is None:
+                self._certified.add(memos[k])
+            else:
+                results[k] = (False, reason)
+        return results
+
+    def _certify(
+        self, ia: np.ndarray, ib: np.ndarray, deadline: float | None, budget: int
+    ) -> dict[int, str]:
+        """Failure reasons of the segments ``ia[s] → ib[s]`` (store rows) that do not certify."""
+        T, P = ia.size, self.g1.size
+        level = _Level(ia, ib, np.arange(T), np.repeat(np.arange(T), P), np.tile(np.arange(P), T))
+        failed: dict[int, str] = {}
+        created = np.zeros(T, dtype=int)
+        while level.piece.size:
+            if deadline is not None and time.perf_counter() > deadline:
+                for s in np.unique(level.segment[level.piece]).tolist():
+                    failed.setdefault(int(s), "timeout")
+                break
+            level = self._examine(level, failed, created, budget)
+        return failed
+
+    def _examine(
+        self, level: _Level, failed: dict[int, str], created: np.ndarray, budget: int
+    ) -> _Level:
+        """One level: bound every entry, settle what exact distances can, split the rest."""
+        store, empty = self._store, _Level(*(np.zeros(0, dtype=int),) * 5)
+        dq_piece = self.space.difference(store.q[level.ia], store.q[level.ib])
+        piece, pair = level.piece, level.pair
+        sa, sb = level.ia[piece], level.ib[piece]
+        slack = self.allowance[pair] + self.tolerance
+        va, vb = store.values(sa, pair), store.values(sb, pair)
+        # the configuration-free lever arms clear most entries; tighter bounds for the rest
+        rest = np.flatnonzero(va + vb + 2.0 * slack < self._bound.lever(pair, dq_piece[piece]))
+        if rest.size == 0:
+            return empty
+        piece, pair, sa, sb = piece[rest], pair[rest], sa[rest], sb[rest]
+        slack, va, vb = slack[rest], va[rest], vb[rest]
+        D = self._bound.tight(store, sa, sb, pair, dq_piece[piece])
+        need = D - 2.0 * slack
+        bad = va + vb < need
+        # exact distances only where they could settle the pair: lower < need <= upper
+        ua, ub = store.upper[sa, pair], store.upper[sb, pair]
+        helpable = np.flatnonzero(bad & (ua + ub >= need))
+        if helpable.size:
+            # first the end whose exact distance can add more; the other one only when the
+            # pair is still short and that end can still close the gap
+            h = helpable
+            caps = np.maximum(D[h], 1e-4) + 1e-6
+            first_a = (ua[h] - va[h]) >= (ub[h] - vb[h])
+            self._fill_exact(np.where(first_a, sa[h], sb[h]), pair[h], caps)
+            va_h, vb_h = store.values(sa[h], pair[h]), store.values(sb[h], pair[h])
+            still = (va_h + vb_h < need[h]) & (
+                np.where(first_a, va_h + ub[h], ua[h] + vb_h) >= need[h]
+            )
+            if still.any():
+                self._fill_exact(
+                    np.where(first_a, sb[h], sa[h])[still], pair[h][still], caps[still]
+                )
+            va, vb = store.values(sa, pair), store.values(sb, pair)
+            for rows, v in ((sa, va), (sb, vb)):
+                hit = np.flatnonzero(~np.isnan(store.exact[rows, pair]) & (v + slack < 0.0))
+                for e in hit.tolist():
+                    p = int(pair[e])
+                    name = self._pair_name(p, float(v[e] + self.allowance[p]))
+                    failed.setdefault(int(level.segment[piece[e]]), name)
+            bad = va + vb < need
+        if failed:
+            bad &= ~np.isin(level.segment[piece], list(failed))
+        keep = np.flatnonzero(bad)
+        if keep.size == 0:
+            return empty
+        gap = need[keep] - va[keep] - vb[keep]
+        order = keep[np.lexsort((-gap, piece[keep]))]  # by piece, the worst pair first
+        return self._split(level, dq_piece, piece[order], pair[order], D[order], va[order],
+                           vb[order], slack[order], failed, created, budget)  # fmt: skip
+
+    def _split(
+        self, level, dq_piece, piece, pair, D, va, vb, slack, failed, created, budget
+    ) -> _Level:
+        """Next level: each piece with failing pairs split where its worst pair needs samples.
+
+        Samples spread over the stretch the worst pair's end distances leave uncovered, as
+        many as its shortfall suggests (2 to ``max_pieces`` pieces); they fill bounds for
+        the failing pairs alone, and only those pairs are examined on the new pieces.
+        """
+        store = self._store
+        starts = np.flatnonzero(np.r_[True, piece[1:] != piece[:-1]]).tolist()
+        stops = [*starts[1:], piece.size]
+        new_q: list[np.ndarray] = []
+        spans = []
+        for s0, s1 in zip(starts, stops, strict=True):
+            i = int(piece[s0])
+            seg = int(level.segment[i])
+            if seg in failed:
+                continue
+            Dw, da, db, sl = float(D[s0]), float(va[s0]), float(vb[s0]), float(slack[s0])
+            if self.min_displacement > Dw:
+                failed[seg] = f"could not separate pair {self._pair_name(int(pair[s0]), None)}"
+                continue
+            if created[seg] > budget:
+                failed[seg] = "budget"
+                continue
+            cover = da + db + 2.0 * sl
+            cap = self.max_pieces
+            pieces = cap if cover <= 0 else min(max(math.ceil(Dw / cover), 2), cap)
+            lo = min(max((da + sl) / Dw, 0.0), 1.0)
+            hi = min(max(1.0 - (db + sl) / Dw, lo), 1.0)
+            ts = [min(max(lo + (hi - lo) * j / pieces, 0.02), 0.98) for j in range(1, pieces)]
+            q_a, dq = store.q[level.ia[i]], dq_piece[i]
+            new_q.extend(q_a + t * dq for t in ts)
+            created[seg] += len(ts)
+            spans.append((i, len(ts), s0, s1))
+        if not spans:
+            return _Level(*(np.zeros(0, dtype=int),) * 5)
+        fill = np.unique(np.concatenate([pair[s0:s1] for _, _, s0, s1 in spans]))
+        new_rows = self._create(new_q, fill).tolist()
+        ia, ib, seg_of, pieces_of, pairs_of = [], [], [], [], []
+        used = 0
+        for i, k, s0, s1 in spans:
+            chain = [int(level.ia[i]), *new_rows[used : used + k], int(level.ib[i])]
+            used += k
+            for left, right in itertools.pairwise(chain):
+                pieces_of.append(np.full(s1 - s0, len(ia)))
+                pairs_of.append(pair[s0:s1])
+                ia.append(left)
+                ib.append(right)
+                seg_of.append(int(level.segment[i]))
+        return _Level(
+            np.array(ia), np.array(ib), np.array(seg_of),
+            np.concatenate(pieces_of), np.concatenate(pairs_of),
+        )  # fmt: skip
 
     def _pair_name(self, p: int, depth: float | None) -> str:
         m = self.model
@@ -425,8 +502,8 @@ class PairwiseCertifier:
         if len(path) == 1:
             ok, why = self.certify_segment(path[0], path[0], deadline)
             return ok, None if ok else 0, why
-        for k in range(len(path) - 1):
-            ok, why = self.certify_segment(path[k], path[k + 1], deadline)
+        verdicts = self.certify_segments(list(itertools.pairwise(path)), deadline)
+        for k, (ok, why) in enumerate(verdicts):
             if not ok:
                 return False, k, why
         return True, None, ""

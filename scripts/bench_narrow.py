@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +26,10 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import narrow_scenes as ns  # noqa: E402
-from bench_planning import PROGRESS, ompl_available, ompl_rrt_connect  # noqa: E402
+import narrow_scenes as ns
+from bench_planning import PROGRESS, ompl_available, ompl_rrt_connect
 
-from mj_manipulator.planning.arm_planner import planning_context  # noqa: E402
+from mj_manipulator.planning.arm_planner import planning_context
 
 #: First seed of each family (seeds of different families never overlap).
 SEED_BASE = {"shelf": 100_000, "under_table": 200_000, "bookcase": 300_000}
@@ -112,8 +111,9 @@ def run(args, problems: dict[str, list[ns.NarrowProblem]]) -> None:
                 "ompl_ok": bool(ompl[0]), "ompl_time": float(ompl[1]), "ompl_length": ompl[2],
             })  # fmt: skip
             if args.verbose:
+                ours_ms = r.planning_time * 1e3
                 tqdm.write(
-                    f"  {family} {problem.seed}: ours {r.status.name} {r.planning_time * 1e3:.0f} ms"
+                    f"  {family} {problem.seed}: ours {r.status.name} {ours_ms:.0f} ms"
                     f" | OMPL {ompl[0]} {ompl[1] * 1e3:.0f} ms"
                 )
     if args.json:
@@ -139,12 +139,14 @@ def _report(rows: list[dict], use_ompl: bool, args) -> None:
             o = np.array([r["ompl_time"] for r in sel]) * 1e3
             o_ok = sum(r["ompl_ok"] for r in sel)
             o_1s = sum(r["ompl_ok"] and r["ompl_time"] <= args.timeout for r in sel)
+            ours_len = np.nanmedian([r["length"] for r in sel])
+            ompl_len = np.median([r["ompl_length"] for r in sel if r["ompl_ok"]] or [np.nan])
             text += (
                 f"\n{'':<12} OMPL RRT-Connect solved {o_ok} ({100 * o_ok / len(sel):.1f} %; "
                 f"{o_1s} within {args.timeout:g} s), median {np.median(o):.0f} ms; OMPL / ours "
                 f"median time {np.median(o) / np.median(t):.1f}x, per-problem median "
-                f"{np.median(o / t):.1f}x; path length ours {np.nanmedian([r['length'] for r in sel]):.2f}"
-                f" vs OMPL {np.median([r['ompl_length'] for r in sel if r['ompl_ok']] or [np.nan]):.2f} rad"
+                f"{np.median(o / t):.1f}x; path length ours {ours_len:.2f} vs OMPL "
+                f"{ompl_len:.2f} rad"
             )
         print(text)
 

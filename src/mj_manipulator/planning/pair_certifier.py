@@ -46,7 +46,7 @@ from mj_manipulator.planning.pair_samples import (
     UNFILLED_TWIST,
     SampleStore,
     SampleView,
-    cross,
+    geom_axis_data,
 )
 
 #: Samples kept between calls (the store and its cache are cleared beyond this).
@@ -242,38 +242,18 @@ class PairwiseCertifier:
             anchors[i] = d.xanchor[self.joint_ids]
             axes[i] = d.xaxis[self.joint_ids]
         rot = xmat.reshape(K, U.size, 3, 3)
-        axis_dist, twist_arm = self._geom_axis_data(xpos, rot, anchors, axes, sel)
+        local = self._local_corners_t if sel.all_moving else self._local_corners_t[sel.moving]
+        axis_dist, twist_arm = geom_axis_data(
+            xpos[:, sel.moving_in_pairs], rot[:, sel.moving_in_pairs], local, anchors, axes
+        )
+        if not sel.all_moving:  # moving geoms outside the selection: the plain lever arms
+            full_dist = np.full((K, self._moving.size, n), np.inf)
+            full_twist = np.full((K, self._moving.size, n, 3), UNFILLED_TWIST)
+            full_dist[:, sel.moving] = axis_dist
+            full_twist[:, sel.moving] = twist_arm
+            axis_dist, twist_arm = full_dist, full_twist
         lower, upper = self._bounds.bounds(xpos, rot, sel.pairs)
         return self._store.add(np.array(qs), lower, upper, axis_dist, twist_arm, axes)
-
-    def _geom_axis_data(self, xpos, rot, anchors, axes, sel) -> tuple[np.ndarray, np.ndarray]:
-        """Per sample, moving geom and joint: farthest box corner from the axis, twist arm."""
-        K = xpos.shape[0]
-        mi = sel.moving_in_pairs
-        m = mi.size
-        centre = xpos[:, mi]  # (K, m, 3)
-        local = self._local_corners_t if sel.all_moving else self._local_corners_t[sel.moving]
-        corners = centre[..., None] + rot[:, mi] @ local  # (K, m, 3, 8)
-        c = corners.transpose(0, 1, 3, 2).reshape(K, m * 8, 3)  # box corners, world
-        a, u = anchors, axes  # (K, n, 3) joint anchors and unit axes
-        # Distance of every corner from every joint axis, with small matrix products instead
-        # of (K, m, 8, n, 3) broadcasts: |c - a|^2 - ((c - a) . u)^2.
-        along = c @ u.transpose(0, 2, 1) - (a * u).sum(axis=2)[:, None, :]
-        dist2 = (
-            (c * c).sum(axis=2)[:, :, None]
-            - 2.0 * (c @ a.transpose(0, 2, 1))
-            + (a * a).sum(axis=2)[:, None, :]
-        )
-        perp = np.sqrt(np.maximum(dist2 - along * along, 0.0)).reshape(K, m, 8, -1)
-        twist = cross(u[:, None, :, :], centre[:, :, None, :] - a[:, None, :, :])
-        if sel.all_moving:
-            return perp.max(axis=2), twist
-        n, total = anchors.shape[1], self._moving.size
-        axis_dist = np.full((K, total, n), np.inf)
-        twist_arm = np.full((K, total, n, 3), UNFILLED_TWIST)
-        axis_dist[:, sel.moving] = perp.max(axis=2)
-        twist_arm[:, sel.moving] = twist
-        return axis_dist, twist_arm
 
     def _fill_exact(self, samples: np.ndarray, pairs: np.ndarray, caps: np.ndarray) -> None:
         """Exact signed distances (capped) for the (sample, pair) entries not yet filled.
@@ -293,7 +273,7 @@ class PairwiseCertifier:
         rows_list, cols_list, caps_list = rows.tolist(), cols.tolist(), cap.tolist()
         self.exact_queries += len(rows_list)
         values = []
-        last, d = -1, None
+        last, d = rows_list[0], self._posed(store.q[rows_list[0]])
         for s, p, c in zip(rows_list, cols_list, caps_list, strict=True):
             if s != last:
                 d, last = self._posed(store.q[s]), s

@@ -25,6 +25,32 @@ def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.stack([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0], axis=-1)
 
 
+def geom_axis_data(
+    centre: np.ndarray, rot: np.ndarray, local: np.ndarray, anchors: np.ndarray, axes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample, geom and joint: farthest box corner from the joint axis, and twist arm.
+
+    ``centre`` (K, m, 3) and ``rot`` (K, m, 3, 3) are the geoms' world poses, ``local``
+    (m, 3, 8) their bounding-box corners in the geom frame, ``anchors`` and ``axes`` (K, n,
+    3) the joints. Returns (K, m, n) distances and (K, m, n, 3) arms ``u_k × (c - a_k)``.
+    """
+    K, m = centre.shape[0], centre.shape[1]
+    corners = centre[..., None] + rot @ local  # (K, m, 3, 8)
+    c = corners.transpose(0, 1, 3, 2).reshape(K, m * 8, 3)  # box corners, world
+    a, u = anchors, axes
+    # Distance of every corner from every joint axis, with small matrix products instead
+    # of (K, m, 8, n, 3) broadcasts: |c - a|^2 - ((c - a) . u)^2.
+    along = c @ u.transpose(0, 2, 1) - (a * u).sum(axis=2)[:, None, :]
+    dist2 = (
+        (c * c).sum(axis=2)[:, :, None]
+        - 2.0 * (c @ a.transpose(0, 2, 1))
+        + (a * a).sum(axis=2)[:, None, :]
+    )
+    perp = np.sqrt(np.maximum(dist2 - along * along, 0.0)).reshape(K, m, 8, -1)
+    twist = cross(u[:, None, :, :], centre[:, :, None, :] - a[:, None, :, :])
+    return perp.max(axis=2), twist
+
+
 class SampleStore:
     """Rows of sample data: ``q``, pair bounds and exact distances, moving-geom axis data."""
 

@@ -32,6 +32,8 @@ ARM_PLANNING_NUMBERS = {
     "shortcut_patience": 2,
     "greedy_certify": True,
     "balance_trees": True,
+    "retreat_distance": 0.3,
+    "retreat_step": 0.02,
 }
 
 

@@ -40,6 +40,7 @@ from mj_manipulator.planning.path_validation import join_tree_paths, validate_pa
 from mj_manipulator.planning.plan_arguments import as_configurations, check_timeout, check_tsrs
 from mj_manipulator.planning.plan_call import PlanCall
 from mj_manipulator.planning.result import PlanningResult, PlanStatus
+from mj_manipulator.planning.retreat import Retreat
 from mj_manipulator.planning.search import SearchStopError, SidesExhaustedError
 from mj_manipulator.planning.smoothing import smooth_path
 from mj_manipulator.planning.tree import Tree
@@ -173,6 +174,8 @@ class CBiRRT:
                 max_distance=cfg.certify_max_distance,
             )
         call = PlanCall(cfg, t0, t0 + cfg.timeout, rng, abort_fn, validator, projector, certifier)
+        if projector is None and fk is not None and jacobian is not None and cfg.retreat_distance:
+            call.retreat = Retreat(self.space, fk, jacobian, cfg.retreat_distance, cfg.retreat_step)
         call.queries_at_start = int(getattr(certifier, "queries", 0))
 
         if starts is not None:

@@ -44,7 +44,13 @@ class CBiRRTConfig:
     trees take turns, except that a tree more than twice the size of the other waits for
     it - the small tree is usually the one stuck in a narrow region (a grasp inside a box),
     and growing it is what gets out: on the three hardest MotionBenchMaker problems the
-    median time fell from 0.6-1.1 s to 0.15-0.25 s.
+    median time fell from 0.6-1.1 s to 0.15-0.25 s. ``retreat_distance`` (m): before the
+    trees grow, every root backs its end effector out along the approach axis (``z`` of the
+    EE frame) this far, in ``retreat_step`` steps, while the steps are free
+    (:class:`~mj_manipulator.planning.retreat.Retreat`; unconstrained plans with ``fk`` and
+    ``jacobian`` only, 0 turns it off): the way out of a shelf or a box is a thin tube in
+    joint space that random extensions rarely find (on the narrow-passage benchmark the
+    median search time halved).
 
     The defaults of ``timeout``, ``max_iterations``, ``step_size``, ``goal_bias``,
     ``shortcut_iterations``, ``smoothing`` and ``ik_samples`` are those of
@@ -72,6 +78,8 @@ class CBiRRTConfig:
     shortcut_patience: int = 2
     greedy_certify: bool = True
     balance_trees: bool = True
+    retreat_distance: float = 0.3
+    retreat_step: float = 0.02
 
     def __post_init__(self) -> None:
         positive = (
@@ -94,6 +102,11 @@ class CBiRRTConfig:
             raise ValueError(f"goal_bias must be in [0, 1], got {self.goal_bias}")
         if self.shortcut_iterations < 0:
             raise ValueError(f"shortcut_iterations must be >= 0, got {self.shortcut_iterations}")
+        if self.retreat_distance < 0 or not self.retreat_step > 0:
+            raise ValueError(
+                f"retreat_distance must be >= 0 and retreat_step > 0, got "
+                f"{self.retreat_distance} and {self.retreat_step}"
+            )
         if self.search_displacement < self.max_displacement:
             raise ValueError(
                 f"search_displacement ({self.search_displacement}) must be >= max_displacement "

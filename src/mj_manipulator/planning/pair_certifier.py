@@ -343,8 +343,8 @@ class PairwiseCertifier:
         self, ia: np.ndarray, ib: np.ndarray, deadline: float | None, budget: int
     ) -> dict[int, str]:
         """Failure reasons of the segments ``ia[s] → ib[s]`` (store rows) that do not certify."""
-        T, P = ia.size, self.g1.size
-        level = _Level(ia, ib, np.arange(T), np.repeat(np.arange(T), P), np.tile(np.arange(P), T))
+        level = self._first_level(ia, ib)
+        T = ia.size
         failed: dict[int, str] = {}
         created = np.zeros(T, dtype=int)
         while level.piece.size:
@@ -354,6 +354,19 @@ class PairwiseCertifier:
                 break
             level = self._examine(level, failed, created, budget)
         return failed
+
+    def _first_level(self, ia: np.ndarray, ib: np.ndarray) -> _Level:
+        """Entries of the whole segments that the configuration-free lever arms do not clear.
+
+        All pairs of all segments at once as (segments, pairs) arrays: rows of the store
+        and one matrix product, instead of one gathered entry per (segment, pair).
+        """
+        store = self._store
+        dq = np.abs(self.space.difference(store.q[ia], store.q[ib]))
+        slack = 2.0 * (self.allowance + self.tolerance)
+        clear = store.row_values(ia) + store.row_values(ib) + slack >= dq @ self._bound.lever_t
+        segment, pair = np.nonzero(~clear)
+        return _Level(ia, ib, np.arange(ia.size), segment, pair)
 
     def _examine(
         self, level: _Level, failed: dict[int, str], created: np.ndarray, budget: int

@@ -42,6 +42,7 @@ class PairMotionBound:
         self.all_hinges = bool(hinge.all())
         self.first_order = True
         self._lever = R[pair_moving] * mask  # (pairs, n)
+        self.lever_t = np.ascontiguousarray(self._lever.T)  # (n, pairs)
         # x @ _suffix: suffix sums Σ_{j>=k} x_j; x @ _strict_prefix: Σ_{j<k} x_j
         self._suffix = np.tril(np.ones((n, n)))
         self._strict_prefix = np.triu(np.ones((n, n)), 1)

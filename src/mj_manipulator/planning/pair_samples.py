@@ -101,6 +101,11 @@ class SampleStore:
         self.size = end
         return rows
 
+    def row_values(self, rows: np.ndarray) -> np.ndarray:
+        """(rows, pairs): the exact distance where filled, else the lower bound."""
+        e = self.exact[rows]
+        return np.where(np.isnan(e), self.lower[rows], e)
+
     def values(self, rows: np.ndarray, pairs: np.ndarray) -> np.ndarray:
         """Per (row, pair): the exact distance where filled, else the lower bound."""
         e = self.exact[rows, pairs]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import logging
 
 import numpy as np
@@ -25,10 +26,11 @@ def validate_path(
     beyond that, or on timeout or abort, SearchStopError is raised.
     """
     out = [path[0]]
+    verdicts = _batch_verdicts(call, path)
     for k in range(len(path) - 1):
         call.poll()
         a, b = path[k], path[k + 1]
-        if _segment_ok(call, a, b):
+        if verdicts[k] if verdicts is not None else _segment_ok(call, a, b):
             out.append(b)
             continue
         if depth >= call.cfg.max_repair_depth:
@@ -42,6 +44,20 @@ def validate_path(
         piece = validate_path(call, space, piece, depth + 1)
         out.extend(piece[1:])
     return np.array(out)
+
+
+def _batch_verdicts(call: PlanCall, path: np.ndarray) -> list[bool] | None:
+    """Certificate verdicts of every segment at once, when the certifier can batch them."""
+    batch = getattr(call.certifier, "certify_segments", None)
+    if batch is None or len(path) < 2:
+        return None
+    verdicts = batch(list(itertools.pairwise(path)), call.deadline)
+    if any(why == "timeout" for _, why in verdicts):
+        raise SearchStopError(PlanStatus.TIMEOUT, "timeout while certifying the path")
+    for ok, why in verdicts:
+        if not ok:
+            logger.debug("certification failed: %s", why)
+    return [ok for ok, _ in verdicts]
 
 
 def _segment_ok(call: PlanCall, a: np.ndarray, b: np.ndarray) -> bool:

@@ -14,6 +14,7 @@ from mj_manipulator.planning.constraints import ConstraintProjector
 from mj_manipulator.planning.joint_space import JointSpace
 from mj_manipulator.planning.motion_validator import MotionValidator
 from mj_manipulator.planning.result import PlanStatus
+from mj_manipulator.planning.retreat import Retreat
 from mj_manipulator.planning.search import BiTreeSearch, SearchStopError
 
 
@@ -33,6 +34,7 @@ class PlanCall:
     ik_time: float = 0.0
     repairs: int = 0
     queries_at_start: int = 0
+    retreat: Retreat | None = None
 
     @property
     def certificate_samples(self) -> int:
@@ -43,7 +45,8 @@ class PlanCall:
         """A tree search bound to this call's clock, generator and checks.
 
         A strict search checks edges at the final resolution and, with a certifier, only
-        keeps edges that certify (used to re-plan segments that failed validation).
+        keeps edges that certify (used to re-plan segments that failed validation); it does
+        not grow retreats.
         """
         edge_check: Callable[[np.ndarray, np.ndarray], bool] | None = None
         cert = self.certifier
@@ -64,6 +67,7 @@ class PlanCall:
             self.abort_fn,
             self.projector,
             edge_check,
+            None if strict else self.retreat,
         )
 
     def poll(self) -> None:

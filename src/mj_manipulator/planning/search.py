@@ -13,6 +13,7 @@ from mj_manipulator.planning.endpoints import EndpointSet
 from mj_manipulator.planning.joint_space import JointSpace
 from mj_manipulator.planning.motion_validator import MotionValidator
 from mj_manipulator.planning.result import PlanStatus
+from mj_manipulator.planning.retreat import Retreat
 from mj_manipulator.planning.tree import Tree
 
 
@@ -52,7 +53,8 @@ class BiTreeSearch:
     Edges are checked with ``validator`` at ``settings.check_displacement`` (m of robot
     motion between checks; coarser than the final resolution makes the search lazy — the
     returned path is validated again by the caller). With a ``projector`` every extension
-    is a sequence of short steps projected onto the constraint set.
+    is a sequence of short steps projected onto the constraint set. With a ``retreat``,
+    every root (fixed or sampled) first grows a straight end-effector retreat.
     """
 
     def __init__(
@@ -65,8 +67,10 @@ class BiTreeSearch:
         abort_fn: Callable[[], bool] | None = None,
         projector: ConstraintProjector | None = None,
         edge_check: Callable[[np.ndarray, np.ndarray], bool] | None = None,
+        retreat: Retreat | None = None,
     ) -> None:
         self.space = space
+        self.retreat = retreat
         self.edge_check = edge_check
         self.validator = validator
         self.settings = settings
@@ -169,7 +173,18 @@ class BiTreeSearch:
         t = time.perf_counter()
         roots = side.sample_roots(self.rng)
         self.ik_time += time.perf_counter() - t
-        return [tree.add_root(q, label) for q, label in roots]
+        added = [tree.add_root(q, label) for q, label in roots]
+        for i in added:
+            self.grow_retreat(tree, i)
+        return added
+
+    def grow_retreat(self, tree: Tree, i: int) -> None:
+        """Add the straight end-effector retreat from node ``i`` (when there is a retreat)."""
+        if self.retreat is None:
+            return
+        self.poll()
+        for q in self.retreat.path(tree.node(i).copy(), self.edge_valid):
+            i = tree.add(q, i)
 
     def try_direct(self, trees: tuple[Tree, Tree]) -> tuple[int, int] | None:
         """Straight (or projected) connections from each start root to its nearest goals."""
@@ -202,6 +217,11 @@ class BiTreeSearch:
             found = self.try_direct(trees)
             if found is not None:
                 return found
+            if self.retreat is not None:
+                for tree in trees:
+                    for i in range(len(tree)):  # the roots (and what try_direct added)
+                        if tree.is_root(i):
+                            self.grow_retreat(tree, i)
         a = 0
         while True:
             self.poll()

@@ -56,6 +56,10 @@ class Tree:
         d = self.space.difference(self._nodes[: self.size], q)
         return int(np.argmin(np.einsum("ij,ij->i", d, d)))
 
+    def is_root(self, i: int) -> bool:
+        """True when node ``i`` is a root (a start or goal configuration)."""
+        return int(self._parent[i]) < 0
+
     def label(self, i: int) -> int:
         """Root label of node ``i``."""
         return int(self._label[i])

@@ -34,6 +34,9 @@ def tsr_distance(tsr: Any, T: np.ndarray) -> float:
 
 def tsr_distance_and_closest(tsr: Any, T: np.ndarray) -> tuple[float, np.ndarray]:
     """(distance, closest pose inside ``tsr``) with one projection when the TSR allows it."""
+    nearest = getattr(tsr, "nearest", None)
+    if nearest is not None:
+        return nearest(T)
     closest_bw = getattr(tsr, "closest_bw", None)
     if closest_bw is not None and hasattr(tsr, "pose_at"):
         bw, translation, angle = closest_bw(T)

@@ -27,6 +27,7 @@ depend on ``rotation_weight``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -35,7 +36,7 @@ import numpy as np
 from mj_manipulator.core.transforms import pose_inverse, validate_pose
 from mj_manipulator.core.validation import integer, non_negative, real_array
 from mj_manipulator.core.validation import seed as check_seed
-from mj_manipulator.tsr.rpy import closest_rpy_in_box, rpy_to_matrix
+from mj_manipulator.tsr.rpy import closest_rpy_in_box, free_yaw_rpy, rpy_matrix, rpy_to_matrix
 
 __all__ = ["TSR", "as_generator", "validate_bounds"]
 
@@ -76,7 +77,7 @@ def _as_pose_array(T, name: str) -> np.ndarray:
 class TSR:
     """A Task Space Region: the end-effector poses ``T0_w @ D(d) @ Tw_e`` for ``d`` in ``Bw``."""
 
-    __slots__ = ("_Bw", "_T0_w", "_T0_w_inv", "_Tw_e", "_Tw_e_inv")
+    __slots__ = ("_Bw", "_T0_w", "_T0_w_inv", "_Tw_e", "_Tw_e_inv", "_bounds")
 
     def __init__(self, T0_w=None, Tw_e=None, Bw=None):
         self._T0_w = _readonly(validate_pose(np.eye(4) if T0_w is None else T0_w, "T0_w"))
@@ -84,6 +85,11 @@ class TSR:
         self._Bw = _readonly(validate_bounds(np.zeros((6, 2)) if Bw is None else Bw))
         self._T0_w_inv = _readonly(pose_inverse(self._T0_w))
         self._Tw_e_inv = _readonly(pose_inverse(self._Tw_e))
+        # the bounds as floats for nearest(): translation lower/upper, angle lower/upper
+        B = self._Bw
+        free_yaw = B[5, 1] - B[5, 0] >= 2.0 * math.pi - 1e-9
+        self._bounds = (B[:3, 0].tolist(), B[:3, 1].tolist(), B[3:, 0].copy(), B[3:, 1].copy(),
+                        B[3:].ravel().tolist() if free_yaw else None)  # fmt: skip
 
     # ------------------------------------------------------------------ construction helpers
     @classmethod
@@ -191,6 +197,33 @@ class TSR:
     def contains(self, pose_world, tol: float = 1e-6, rotation_weight: float = 1.0) -> bool:
         """True when the pose's distance to the set is at most ``tol``."""
         return self.distance(pose_world, rotation_weight)[0] <= tol
+
+    def nearest(self, pose_world: np.ndarray) -> tuple[float, np.ndarray]:
+        """``(distance, closest pose)`` with rotation weight 1, for hot loops (projection).
+
+        The same as :meth:`distance` and :meth:`closest_pose` together, with scalar
+        arithmetic where numpy's per-call cost would dominate; ``pose_world`` must be a
+        float 4x4 array (not validated).
+        """
+        D = self._T0_w_inv @ pose_world @ self._Tw_e_inv
+        t_lo, t_hi, a_lo, a_hi, free_yaw = self._bounds
+        (a, b, c, x), (d, e, f, y), (g, h, i, z), _ = D.tolist()
+        cx = min(max(x, t_lo[0]), t_hi[0])
+        cy = min(max(y, t_lo[1]), t_hi[1])
+        cz = min(max(z, t_lo[2]), t_hi[2])
+        translation = math.sqrt((x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2)
+        if free_yaw is not None:
+            r_lo, r_hi, p_lo, p_hi, y_lo, y_hi = free_yaw
+            rows = [[a, b, c], [d, e, f], [g, h, i]]
+            roll, pitch, yaw, angle = free_yaw_rpy(rows, r_lo, r_hi, p_lo, p_hi, y_lo, y_hi)
+        else:
+            rpy, angle = closest_rpy_in_box(D[:3, :3], a_lo, a_hi)
+            roll, pitch, yaw = rpy.tolist()
+        closest = np.empty((4, 4))
+        closest[:3, :3] = rpy_matrix(roll, pitch, yaw)
+        closest[:3, 3] = (cx, cy, cz)
+        closest[3] = (0.0, 0.0, 0.0, 1.0)
+        return translation + angle, self._T0_w @ closest @ self._Tw_e
 
     def closest_pose(self, pose_world) -> np.ndarray:
         """The pose inside the TSR closest to ``pose_world`` under the TSR metric."""

@@ -50,6 +50,18 @@ def rpy_to_matrix(rpy) -> np.ndarray:
     return R
 
 
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> list[list[float]]:
+    """:func:`rpy_to_matrix` of one (roll, pitch, yaw), as nested lists (scalar arithmetic)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+
+
 def matrix_to_rpy(R) -> np.ndarray:
     """One (roll, pitch, yaw) with pitch in [-pi/2, pi/2] and roll, yaw in [-pi, pi]."""
     return _rpy_branches(np.asarray(R, dtype=float))[0]
@@ -270,38 +282,58 @@ def closest_rpy_free_yaw(R_query, lo, hi) -> tuple[np.ndarray, float]:
     then ``2 atan2(β, α)`` with α, β the two components of that product. All of it is
     scalar arithmetic: about 20 µs, against 2 ms for the coordinate ascent it replaces.
     """
-    R = np.asarray(R_query, dtype=float)
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    rows = np.asarray(R_query, dtype=float).tolist()
+    lo_, hi_ = np.asarray(lo, dtype=float).tolist(), np.asarray(hi, dtype=float).tolist()
+    roll, pitch, yaw, angle = free_yaw_rpy(rows, lo_[0], hi_[0], lo_[1], hi_[1], lo_[2], hi_[2])
+    return np.array([roll, pitch, yaw]), angle
+
+
+def free_yaw_rpy(
+    rows: list[list[float]],
+    r_lo: float,
+    r_hi: float,
+    p_lo: float,
+    p_hi: float,
+    y_lo: float,
+    y_hi: float,
+) -> tuple[float, float, float, float]:
+    """:func:`closest_rpy_free_yaw` on floats: ``(roll, pitch, yaw, angle)`` for a rotation
+    given as three rows, roll in [r_lo, r_hi], pitch in [p_lo, p_hi], yaw from y_lo (a
+    full circle)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rows
     w, x, y, z = _quaternion(r00, r01, r02, r10, r11, r12, r20, r21, r22)
     a2 = 0.5 * (w * w + z * z - x * x - y * y)
     b = w * x + y * z
     c = w * y - x * z
-    r_lo, r_hi, p_lo, p_hi = float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
     r0 = math.atan2(b, a2)
-
-    def best_pitch(r: float) -> float:
-        return _interval_angle(math.atan2(c, a2 * math.cos(r) + b * math.sin(r)), p_lo, p_hi)
-
-    def best_roll(p: float) -> float:
-        return _interval_angle(r0 if math.cos(p) >= 0.0 else r0 + math.pi, r_lo, r_hi)
-
-    rolls = [r_lo, r_hi, _interval_angle(r0, r_lo, r_hi), _interval_angle(r0 + math.pi, r_lo, r_hi)]
-    pitches = [p_lo, p_hi] + [v for v in (0.5 * math.pi, -0.5 * math.pi) if p_lo < v < p_hi]
-    candidates = [(r, best_pitch(r)) for r in rolls] + [(best_roll(p), p) for p in pitches]
+    cos, sin, atan2 = math.cos, math.sin, math.atan2
+    candidates = []
+    for r in (
+        r_lo,
+        r_hi,
+        _interval_angle(r0, r_lo, r_hi),
+        _interval_angle(r0 + math.pi, r_lo, r_hi),
+    ):
+        candidates.append((r, _interval_angle(atan2(c, a2 * cos(r) + b * sin(r)), p_lo, p_hi)))
+    for p in (p_lo, p_hi, 0.5 * math.pi, -0.5 * math.pi):
+        if p in (p_lo, p_hi) or p_lo < p < p_hi:
+            candidates.append(
+                (_interval_angle(r0 if cos(p) >= 0.0 else r0 + math.pi, r_lo, r_hi), p)
+            )
     best, roll, pitch = -1.0, r_lo, p_lo
     for r, p in candidates:
-        f = math.cos(p) * (a2 * math.cos(r) + b * math.sin(r)) + c * math.sin(p)
+        f = cos(p) * (a2 * cos(r) + b * sin(r)) + c * sin(p)
         if f > best:
             best, roll, pitch = f, r, p
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cr, sr = cos(0.5 * roll), sin(0.5 * roll)
+    cp, sp = cos(0.5 * pitch), sin(0.5 * pitch)
     sw, sx, sy, sz = cp * cr, cp * sr, sp * cr, -sp * sr
     alpha = w * sw + x * sx + y * sy + z * sz
     beta = z * sw + y * sx - x * sy - w * sz
-    yaw = _interval_angle(2.0 * math.atan2(beta, alpha), float(lo[2]), float(hi[2]))
-    cz, sz_ = math.cos(0.5 * yaw), math.sin(0.5 * yaw)  # R(rpy) = Rz(yaw) S: qz(yaw) ⊗ s
+    yaw = _interval_angle(2.0 * atan2(beta, alpha), y_lo, y_hi)
+    cz, sz_ = cos(0.5 * yaw), sin(0.5 * yaw)  # R(rpy) = Rz(yaw) S: qz(yaw) ⊗ s
     best_q = (cz * sw - sz_ * sz, cz * sx - sz_ * sy, cz * sy + sz_ * sx, cz * sz + sz_ * sw)
-    return np.array([roll, pitch, yaw]), _angle_between((w, x, y, z), best_q)
+    return roll, pitch, yaw, _angle_between((w, x, y, z), best_q)
 
 
 def _quaternion(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> tuple[float, float, float, float]:

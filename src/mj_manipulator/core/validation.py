@@ -88,12 +88,20 @@ def seed(value: Any, name: str = "seed") -> int | np.random.Generator | None:
 def choice(value: Any, name: str, choices: Sequence[Any]) -> Any:
     """``value`` when it is one of ``choices``, else a ValueError listing them."""
     try:
-        ok = value in choices
-    except TypeError:  # unhashable against a set-like
+        ok = bool(value in choices)
+    except (TypeError, ValueError):  # unhashable against a set-like, or an array
         ok = False
     if not ok:
         raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
     return value
+
+
+def is_complex(value: Any, name: str) -> bool:
+    """True for complex numbers or arrays; a TypeError naming ``name`` for ragged nesting."""
+    try:
+        return bool(np.iscomplexobj(value))
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be a numeric array: {exc}") from exc
 
 
 def real_array(
@@ -115,7 +123,7 @@ def real_array(
     else:
         if value is None or isinstance(value, (str, bytes)):
             raise TypeError(f"{name} must be a numeric array, got {_kind(value)}")
-        if np.iscomplexobj(value):
+        if is_complex(value, name):
             raise TypeError(f"{name} must be real, got a complex array")
         try:
             arr = np.asarray(value, dtype=float)

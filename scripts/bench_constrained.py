@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         seed += 1
         if problem is None:
             continue
-        robot, arm, goal, tsr, start_pose, can = problem
+        _robot, arm, goal, tsr, start_pose, can = problem
         done += 1
         r = arm.plan_to_configuration(goal, constraint_tsrs=[tsr], timeout=args.timeout, seed=0)
         times.append(r.planning_time)

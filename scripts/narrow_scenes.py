@@ -213,8 +213,10 @@ def under_table_scene(rng) -> tuple[list[Box], list[tuple[np.ndarray, np.ndarray
         if rng.random() < 0.5:
             z = rng.uniform(max(below + 0.07, 0.1), height - 0.12)
             approach = np.array([x, y, 0.0]) / math.hypot(x, y)
-            fingers = np.array([0.0, 0.0, 1.0]) if rng.random() < 0.5 else np.cross(
-                [0.0, 0.0, 1.0], approach
+            fingers = (
+                np.array([0.0, 0.0, 1.0])
+                if rng.random() < 0.5
+                else np.cross([0.0, 0.0, 1.0], approach)
             )
         else:
             z = rng.uniform(below + 0.1, height - 0.08)

@@ -161,6 +161,7 @@ class ArmPlanningContext:
             fk=self.fork_arm.forward_kinematics,
             jacobian=self.fork_arm.get_jacobian,
             config=config,
+            workspace_origin=self.fork.data.xanchor[int(self.arm.joint_ids[0])].copy(),
         )
 
     def plan(

@@ -62,7 +62,9 @@ class CBiRRT:
     [q, ...]`` serves TSR sides and ``fk(q) -> 4x4`` / ``jacobian(q) -> 6 x dof`` (world
     frame, rows [linear; angular]) serve constraint TSRs. ``certify_tolerance`` is extra
     penetration the certificate may accept (0 when ``clearance`` already folds the checker's
-    allowances in, as :meth:`CollisionChecker.clearance` does).
+    allowances in, as :meth:`CollisionChecker.clearance` does). ``workspace_origin`` (the
+    arm's base position) lets root retreats also head back towards the base
+    (:class:`~mj_manipulator.planning.retreat.Retreat`).
     """
 
     def __init__(
@@ -78,6 +80,7 @@ class CBiRRT:
         jacobian: Callable[[np.ndarray], np.ndarray] | None = None,
         certify_tolerance: float = 0.0,
         config: CBiRRTConfig | None = None,
+        workspace_origin: np.ndarray | None = None,
     ) -> None:
         if not isinstance(space, JointSpace):
             raise TypeError(f"space must be a JointSpace, got {type(space).__name__}")
@@ -100,6 +103,9 @@ class CBiRRT:
         self.fk = fk
         self.jacobian = jacobian
         self.certify_tolerance = float(certify_tolerance)
+        self.workspace_origin = (
+            None if workspace_origin is None else np.asarray(workspace_origin, dtype=float)
+        )
 
     # ----------------------------------------------------------------- public API
     def plan(
@@ -175,7 +181,10 @@ class CBiRRT:
             )
         call = PlanCall(cfg, t0, t0 + cfg.timeout, rng, abort_fn, validator, projector, certifier)
         if projector is None and fk is not None and jacobian is not None and cfg.retreat_distance:
-            call.retreat = Retreat(self.space, fk, jacobian, cfg.retreat_distance, cfg.retreat_step)
+            call.retreat = Retreat(
+                self.space, fk, jacobian, cfg.retreat_distance, cfg.retreat_step,
+                origin=self.workspace_origin,
+            )  # fmt: skip
         call.queries_at_start = int(getattr(certifier, "queries", 0))
 
         if starts is not None:

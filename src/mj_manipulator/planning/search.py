@@ -183,8 +183,10 @@ class BiTreeSearch:
         if self.retreat is None:
             return
         self.poll()
-        for q in self.retreat.path(tree.node(i).copy(), self.edge_valid):
-            i = tree.add(q, i)
+        for path in self.retreat.paths(tree.node(i).copy(), self.edge_valid):
+            k = i
+            for q in path:
+                k = tree.add(q, k)
 
     def try_direct(self, trees: tuple[Tree, Tree]) -> tuple[int, int] | None:
         """Straight (or projected) connections from each start root to its nearest goals."""

@@ -15,6 +15,8 @@ included, imports not: ``RunReport.wall_time / objects``).
 
 The first launch is a warm-up (not counted) that fills the bytecode cache and the
 compiled-model cache, as any earlier run on a user's machine would; ``--cold`` counts it.
+CPU seconds of the child (all its threads) are printed next to the wall times: the run is
+not paced to the clock, so on a loaded machine its wall time grows and its CPU time does not.
 This shell sets ``PYTHONDONTWRITEBYTECODE``, which keeps Python from caching compiled
 modules; the children run without it unless ``--no-bytecode-cache`` is given.
 """
@@ -25,6 +27,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import statistics
 import subprocess
 import sys
@@ -36,6 +39,7 @@ from pathlib import Path
 _CHILD = r"""
 import json, os, runpy, sys, time
 _stamps = {"interpreter": time.time()}
+_cpu = {}
 import mj_manipulator.execution.trajectory_execution as _te
 _task = _te.TrajectoryExecution._task
 _execute = _te.TrajectoryExecution.execute
@@ -45,6 +49,7 @@ def _probe_task(self, name, traj):
     try:
         value = next(inner)
         _stamps.setdefault("first_motion", time.time())
+        _cpu.setdefault("first_motion_cpu", time.process_time())
         while True:
             yield value
             value = next(inner)
@@ -62,8 +67,9 @@ try:
 except SystemExit as exc:
     code = exc.code
 _stamps["end"] = time.time()
+_cpu["end_cpu"] = time.process_time()
 with open(os.environ["MJM_STARTUP_PROBE"], "w") as fh:
-    json.dump(_stamps, fh)
+    json.dump({"stamps": _stamps, "cpu": _cpu}, fh)
 sys.exit(code)
 """
 
@@ -78,13 +84,17 @@ def launch(robot: str, seed: int, kinematic: bool, env: dict[str, str]) -> dict[
         env = {**env, "MJM_STARTUP_PROBE": str(probe)}
         cmd = [sys.executable, "-c", _CHILD, "--robot", robot, "--scenario", "recycling"]
         cmd += ["--run", "sort_all", "--seed", str(seed)] + (["--kinematic"] if kinematic else [])
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.time()
         out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
         total = time.time() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         if out.returncode != 0 or not probe.exists():
             raise RuntimeError(f"launch failed ({out.returncode}):\n{out.stdout}\n{out.stderr}")
-        stamps = json.loads(probe.read_text())
-    row = {key: value - t0 for key, value in stamps.items()}
+        probed = json.loads(probe.read_text())
+    row = {key: value - t0 for key, value in probed["stamps"].items()}
+    row.update(probed["cpu"])
+    row["process_cpu"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     row["process"] = total
     wall = _WALL.search(out.stdout)
     placed = _PLACED.search(out.stdout)
@@ -92,6 +102,8 @@ def launch(robot: str, seed: int, kinematic: bool, env: dict[str, str]) -> dict[
     row["per_can"] = float(wall.group(2)) if wall else float("nan")
     row["placed"] = float(placed.group(1)) if placed else float("nan")
     row["objects"] = float(placed.group(2)) if placed else float("nan")
+    # CPU seconds per can once the first motion has started (run CPU-bound, not paced)
+    row["cpu_per_can"] = (row["end_cpu"] - row["first_motion_cpu"]) / row["objects"]
     return row
 
 
@@ -120,9 +132,11 @@ def main(argv: list[str] | None = None) -> int:
     if not args.cold:
         launch(args.robot, args.first_seed, args.kinematic, env)  # warm-up
     keys = ("interpreter", "first_execute", "first_motion", "process", "run_wall", "per_can")
+    keys += ("first_motion_cpu", "process_cpu", "cpu_per_can")
     print(
         f"{'seed':>4} {'python up':>9} {'1st execute':>11} {'1st motion':>10} "
-        f"{'process':>8} {'run wall':>8} {'s/can':>6} placed"
+        f"{'process':>8} {'run wall':>8} {'s/can':>6} placed "
+        f"{'cpu 1st':>7} {'cpu all':>7} {'cpu/can':>7}"
     )
     rows = []
     for k in range(args.launches):
@@ -132,7 +146,9 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{seed:>4} {row['interpreter']:>9.2f} {row['first_execute']:>11.2f} "
             f"{row['first_motion']:>10.2f} {row['process']:>8.2f} {row['run_wall']:>8.2f} "
-            f"{row['per_can']:>6.2f} {row['placed']:.0f}/{row['objects']:.0f}",
+            f"{row['per_can']:>6.2f} {row['placed']:.0f}/{row['objects']:.0f}   "
+            f"{row['first_motion_cpu']:>7.2f} {row['process_cpu']:>7.2f} "
+            f"{row['cpu_per_can']:>7.2f}",
             flush=True,
         )
     med = {key: statistics.median(r[key] for r in rows) for key in keys}
@@ -140,7 +156,10 @@ def main(argv: list[str] | None = None) -> int:
         f"median over {len(rows)} launches: launch to first motion {med['first_motion']:.2f} s "
         f"(target 2.0 s, ratio {med['first_motion'] / 2.0:.2f}); first ctx.execute "
         f"{med['first_execute']:.2f} s; wall time per can {med['per_can']:.2f} s (target 1.0 s, "
-        f"ratio {med['per_can']:.2f}); whole process {med['process']:.2f} s"
+        f"ratio {med['per_can']:.2f}); whole process {med['process']:.2f} s; CPU seconds of the "
+        f"child to first motion {med['first_motion_cpu']:.2f} s, whole process "
+        f"{med['process_cpu']:.2f} s, per can after the first motion {med['cpu_per_can']:.2f} s "
+        f"(CPU time does not grow with the machine's load as wall time does)"
     )
     return 0
 

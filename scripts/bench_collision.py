@@ -4,7 +4,9 @@ Scenes: the bare Menagerie Panda scene, and the Panda with a table and cans rest
 (settled by physics, so environment-environment contacts exist at every check). For each,
 random joint configurations are split into collision-free and colliding sets; every set is
 timed call by call, alternating checker and raw MuJoCo on the same configuration, and
-summarised by medians, so load from other jobs hits both alike.
+summarised by medians, so load from other jobs hits both alike. Each set has two rows:
+``is_valid`` (the public query, which checks its argument) and ``is_valid_unchecked`` (the
+planner's inner path).
 
     MENAGERIE_ROOT=/path/to/menagerie uv run python scripts/bench_collision.py
 """
@@ -126,11 +128,13 @@ def bench_scene(name: str, model: mujoco.MjModel, rng, n: int, blocks: int) -> N
     print(f"\n{name}: ngeom={model.ngeom}, resting contacts at home={data.ncon}")
     print(f"{'set':<10}{'is_valid µs':>13}{'raw µs':>9}{'ratio':>8}{'p25 ratio':>11}{'ncon':>7}")
     for label, qs in (("free", free), ("colliding", hit)):
-        ours, theirs = interleaved(checker.is_valid, raw_check, qs, blocks)
         ncon = np.mean([(raw_check(q), raw.ncon)[1] for q in qs])
-        a, b = np.median(ours), np.median(theirs)
-        low = np.percentile(ours, 25) / np.percentile(theirs, 25)
-        print(f"{label:<10}{a:>13.1f}{b:>9.1f}{a / b:>8.2f}{low:>11.2f}{ncon:>7.1f}")
+        for check in (checker.is_valid, checker.is_valid_unchecked):
+            ours, theirs = interleaved(check, raw_check, qs, blocks)
+            a, b = np.median(ours), np.median(theirs)
+            low = np.percentile(ours, 25) / np.percentile(theirs, 25)
+            tag = label if check == checker.is_valid else "  unchecked"
+            print(f"{tag:<10}{a:>13.1f}{b:>9.1f}{a / b:>8.2f}{low:>11.2f}{ncon:>7.1f}")
     clear = []
     for q in free:
         start = time.perf_counter_ns()

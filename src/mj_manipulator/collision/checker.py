@@ -32,6 +32,7 @@ so hidden geoms (contype = conaffinity = 0) never produce contacts.
 from __future__ import annotations
 
 import logging
+import math
 from typing import TYPE_CHECKING
 
 import mujoco
@@ -143,6 +144,7 @@ class CollisionChecker:
         self._has_pairs = model.npair > 0
         self._data = mujoco.MjData(model)
         self._contacts = self._contact_buffer()
+        self._zeros_q = np.zeros(len(self._arm_qpos))
         self._mode = mode
         self._grasp_manager = grasp_manager
         self._frozen_qpos: np.ndarray | None = None
@@ -357,8 +359,21 @@ class CollisionChecker:
         return not self._collides_now()
 
     def _as_q(self, q, name: str = "q") -> np.ndarray:
-        """``q`` as a finite real vector of the arm's dof (one check at each public entry)."""
-        return real_array(q, name, shape=(len(self._arm_qpos),))
+        """``q`` as a finite real vector of the arm's dof (one check at each public entry).
+
+        A float64 array of the right shape passes on one dot product with zeros (NaN or
+        inf in ``q`` make it NaN; finite values never overflow it); anything else goes
+        through :func:`~mj_manipulator.core.validation.real_array`.
+        """
+        zeros = self._zeros_q
+        if (
+            type(q) is np.ndarray
+            and q.dtype == zeros.dtype
+            and q.shape == zeros.shape
+            and math.isfinite(q.dot(zeros))
+        ):
+            return q
+        return real_array(q, name, shape=zeros.shape)
 
     # ------------------------------------------------------------------ public queries
     def is_valid(self, q) -> bool:

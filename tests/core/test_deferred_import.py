@@ -82,3 +82,80 @@ def test_retiming_works_after_the_deferred_import():
         """
     )
     assert out == "True True"
+
+
+def test_modules_imported_by_the_user_first_are_used_as_they_are():
+    out = _run(
+        """
+        import sys
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import scipy.interpolate, scipy.sparse
+        import mj_manipulator.trajectory.time_law as law
+        import toppra
+        print(toppra.interpolator.CubicSpline is scipy.interpolate.CubicSpline,
+              toppra.parametrizer.plt is plt, type(sys.modules["scipy.sparse"]).__name__)
+        """
+    )
+    assert out == "True True module"
+
+
+def test_modules_imported_by_the_user_afterwards_are_the_real_ones():
+    out = _run(
+        """
+        import sys
+        import numpy as np
+        import mj_manipulator.trajectory.time_law as law
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from matplotlib.figure import Figure
+        import scipy.interpolate as si
+        import scipy.sparse as sp
+        from scipy.interpolate import CubicSpline
+        names = ("matplotlib", "matplotlib.pyplot", "scipy.interpolate", "scipy.sparse")
+        real = all(type(sys.modules[n]).__name__ == "module" for n in names)
+        fig = plt.figure()
+        spline = CubicSpline([0.0, 1.0, 2.0], [0.0, 1.0, 0.0])
+        m = sp.csr_matrix(np.eye(3))
+        print(real, isinstance(fig, Figure), isinstance(m, sp.csr_matrix), float(spline(1.0)),
+              si.CubicSpline is CubicSpline, sp.issparse(m))
+        """
+    )
+    assert out == "True True True 1.0 True True"
+
+
+def test_toppra_features_that_use_the_deferred_modules_still_work():
+    out = _run(
+        """
+        import numpy as np
+        import mj_manipulator.trajectory.time_law as law
+        toppra = law.toppra
+        waypoints = np.array([[0.0, 0.0], [0.3, 0.1], [1.0, 1.0]])
+        path = toppra.SplineInterpolator([0.0, 0.5, 1.0], waypoints)
+        print(path.path_interval.tolist(), path(np.array([1.0])).round(9).tolist())
+        """
+    )
+    assert out == "[0.0, 1.0] [[1.0, 1.0]]"
+
+
+def test_no_module_outside_toppra_keeps_a_stand_in():
+    out = _run(
+        """
+        import sys
+        import mj_manipulator  # the package and everything it imports at start-up
+        import mj_manipulator.trajectory.time_law
+        from mj_manipulator.core.deferred_import import DeferredModule, _Placeholder
+        holders = set()
+        for name, module in list(sys.modules.items()):
+            try:
+                values = list(vars(module).values())
+            except TypeError:
+                continue
+            if any(isinstance(v, (DeferredModule, _Placeholder)) for v in values):
+                holders.add(name.split(".")[0])
+        print(sorted(holders))
+        """
+    )
+    assert out == "['toppra']"

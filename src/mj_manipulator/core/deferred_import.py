@@ -8,7 +8,11 @@ stand-in hands out placeholders for the names the package binds at import time
 (``from scipy.interpolate import CubicSpline``) and, afterwards, loads the real module
 on the first attribute access. Placeholders load the real object when called or read.
 The stand-ins leave ``sys.modules`` when the import returns, so any later
-``import matplotlib.pyplot`` gets the real module.
+``import matplotlib.pyplot`` gets the real module; modules imported before are used as
+they are (``tests/core/test_deferred_import.py`` checks both with the real modules, and
+that no module outside the package keeps a stand-in). The one window is the package's
+own import: another thread importing a deferred module at that moment would get the
+stand-in (which still loads the real module on use, but is not it).
 """
 
 from __future__ import annotations

@@ -282,7 +282,8 @@ def main() -> None:
     bench_scene("Panda scene", build_model(False), rng, args.configs, args.blocks)
     table_model = build_model(True)
     bench_scene("Panda + table + 5 cans", table_model, rng, args.configs, args.blocks)
-    bench_continuous(table_model, rng, args.segments)
+    if args.segments > 0:
+        bench_continuous(table_model, rng, args.segments)
     if args.compare > 0:
         compare_with_fcl_ccd(table_model, rng, args.compare)
 

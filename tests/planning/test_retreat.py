@@ -82,3 +82,11 @@ def test_invalid_distance_or_step_is_refused():
         Retreat(space, _fk, _jacobian, distance=0.0)
     with pytest.raises(ValueError):
         Retreat(space, _fk, _jacobian, distance=0.1, step=-1.0)
+
+
+def test_admit_stops_a_line_at_the_first_step_it_refuses():
+    q = np.array([0.5, 0.0, 0.5])
+    space = JointSpace([-2.0, -2.0, 0.0], [2.0, 2.0, 2.0])
+    below = Retreat(space, _fk, _jacobian, distance=0.3, step=0.02, admit=lambda q: q[2] < 0.59)
+    path = below.path(q, _free)
+    assert path and all(p[2] < 0.59 for p in path) and len(path) == 4

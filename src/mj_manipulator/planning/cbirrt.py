@@ -180,10 +180,11 @@ class CBiRRT:
                 max_distance=cfg.certify_max_distance,
             )
         call = PlanCall(cfg, t0, t0 + cfg.timeout, rng, abort_fn, validator, projector, certifier)
-        if projector is None and fk is not None and jacobian is not None and cfg.retreat_distance:
+        if fk is not None and jacobian is not None and cfg.retreat_distance:
             call.retreat = Retreat(
                 self.space, fk, jacobian, cfg.retreat_distance, cfg.retreat_step,
                 origin=self.workspace_origin,
+                admit=None if projector is None else projector.satisfied,
             )  # fmt: skip
         call.queries_at_start = int(getattr(certifier, "queries", 0))
 

@@ -47,10 +47,10 @@ class CBiRRTConfig:
     median time fell from 0.6-1.1 s to 0.15-0.25 s. ``retreat_distance`` (m): before the
     trees grow, every root backs its end effector out along the approach axis (``z`` of the
     EE frame) this far, in ``retreat_step`` steps, while the steps are free
-    (:class:`~mj_manipulator.planning.retreat.Retreat`; unconstrained plans with ``fk`` and
-    ``jacobian`` only, 0 turns it off): the way out of a shelf or a box is a thin tube in
-    joint space that random extensions rarely find (on the narrow-passage benchmark the
-    median search time halved).
+    (:class:`~mj_manipulator.planning.retreat.Retreat`; plans with ``fk`` and ``jacobian``;
+    in constrained plans every step must satisfy the constraint; 0 turns it off): the way
+    out of a shelf or a box is a thin tube in joint space that random extensions rarely
+    find (on the narrow-passage benchmark the median search time halved).
 
     The defaults of ``timeout``, ``max_iterations``, ``step_size``, ``goal_bias``,
     ``shortcut_iterations``, ``smoothing`` and ``ik_samples`` are those of

@@ -29,7 +29,10 @@ class Retreat:
     """Backs the end effector out of narrow spaces, ``step`` metres at a time.
 
     ``origin`` (world position of the arm's base, optional) adds the level line towards
-    it to the approach axis and the vertical.
+    it to the approach axis and the vertical. ``admit`` (optional) must accept every step
+    too: constrained plans pass the constraint test, so a line stops where it would leave
+    the constraint (the steps hold the hand's orientation, so a line that only constrains
+    orientation, like carrying upright, is followed to its end).
     """
 
     def __init__(
@@ -41,6 +44,7 @@ class Retreat:
         step: float = 0.02,
         damping: float = 1e-6,
         origin: np.ndarray | None = None,
+        admit: Callable[[np.ndarray], bool] | None = None,
     ) -> None:
         if not distance > 0 or not step > 0:
             raise ValueError(f"distance and step must be > 0, got {distance} and {step}")
@@ -51,6 +55,7 @@ class Retreat:
         self.step = float(step)
         self.damping = float(damping)
         self.origin = None if origin is None else np.asarray(origin, dtype=float).copy()
+        self.admit = admit
 
     def directions(self, T: np.ndarray) -> list[np.ndarray]:
         """Unit directions to try from EE pose ``T``, in order."""
@@ -101,7 +106,7 @@ class Retreat:
             J = self.jacobian(current)
             step = J.T @ np.linalg.solve(J @ J.T + eye, err)
             q_new = np.where(space.continuous, current + step, np.clip(current + step, lo, hi))
-            if not edge_ok(current, q_new):
+            if not edge_ok(current, q_new) or (self.admit is not None and not self.admit(q_new)):
                 break
             out.append(q_new)
             current = q_new

@@ -185,7 +185,7 @@ def run_case(key: str, n_poses: int | None, seed: int, repeat: int, check: int) 
         (_time_calls(solver, poses, max_solutions=1) for _ in range(repeat)), key=np.median
     )
     med, p95 = float(np.median(times)), float(np.percentile(times, 95))
-    raw = ""
+    raw, ratio_raw = "", float("nan")
     robot, inputs = _raw_eaik_call(solver, poses)
     if robot is not None:  # EAIK: ratio to one raw 6-DOF call, measured in the same loop
         pairs = [_time_interleaved(solver, poses, robot, inputs) for _ in range(repeat)]
@@ -203,6 +203,9 @@ def run_case(key: str, n_poses: int | None, seed: int, repeat: int, check: int) 
     verdict = []
     if np.isfinite(case.target_us):
         verdict.append("time OK" if med <= case.target_us else "time MISS")
+    if key in RAW_RATIO_TARGET and np.isfinite(ratio_raw):
+        ok = ratio_raw <= RAW_RATIO_TARGET[key]
+        verdict.append("raw ratio OK" if ok else "raw ratio MISS")
     verdict.append("solved OK" if share >= case.target_success else "solved MISS")
     print(
         f"{case.label:17s} {med / unit:9.1f} {p95 / unit:9.1f} {suffix}  "

@@ -178,15 +178,44 @@ class BiTreeSearch:
             self.grow_retreat(tree, i)
         return added
 
-    def grow_retreat(self, tree: Tree, i: int) -> None:
-        """Add the straight end-effector retreat from node ``i`` (when there is a retreat)."""
+    def grow_retreat(self, tree: Tree, i: int) -> list[int]:
+        """Add the end-effector retreats from node ``i`` (when there is a retreat); their tips."""
         if self.retreat is None:
-            return
+            return []
         self.poll()
+        tips = []
         for path in self.retreat.paths(tree.node(i).copy(), self.edge_valid):
             k = i
             for q in path:
                 k = tree.add(q, k)
+            tips.append(k)
+        return tips
+
+    def connect_tips(
+        self,
+        trees: tuple[Tree, Tree],
+        tips: tuple[list[int], list[int]],
+        roots: tuple[list[int], list[int]],
+    ) -> tuple[int, int] | None:
+        """Straight (or projected) connections between retreat tips and the other side's
+        roots and tips, nearest pairs first (out of one narrow space, into the other)."""
+        starts, goals = trees
+        pairs = [(a, b) for a in tips[0] for b in tips[1] + roots[1]]
+        pairs += [(a, b) for a in roots[0] for b in tips[1]]
+        if not pairs:
+            return None
+        space = self.space
+        dist = [space.distance(starts.node(a), goals.node(b)) for a, b in pairs]
+        for n in np.argsort(dist, kind="stable")[: self.settings.direct_connect_goals]:
+            a, b = pairs[int(n)]
+            self.poll()
+            piece = self.local_path(starts.node(a).copy(), goals.node(b))
+            if piece is not None:
+                k = a
+                for q in piece[:-1]:
+                    k = starts.add(q, k)
+                return k, b
+        return None
 
     def try_direct(self, trees: tuple[Tree, Tree]) -> tuple[int, int] | None:
         """Straight (or projected) connections from each start root to its nearest goals."""
@@ -220,10 +249,16 @@ class BiTreeSearch:
             if found is not None:
                 return found
             if self.retreat is not None:
-                for tree in trees:
+                tips: tuple[list[int], list[int]] = ([], [])
+                roots: tuple[list[int], list[int]] = ([], [])
+                for k, tree in enumerate(trees):
                     for i in range(len(tree)):  # the roots (and what try_direct added)
                         if tree.is_root(i):
-                            self.grow_retreat(tree, i)
+                            roots[k].append(i)
+                            tips[k].extend(self.grow_retreat(tree, i))
+                found = self.connect_tips(trees, tips, roots)
+                if found is not None:
+                    return found
         a = 0
         while True:
             self.poll()

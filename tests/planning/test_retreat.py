@@ -90,3 +90,39 @@ def test_admit_stops_a_line_at_the_first_step_it_refuses():
     below = Retreat(space, _fk, _jacobian, distance=0.3, step=0.02, admit=lambda q: q[2] < 0.59)
     path = below.path(q, _free)
     assert path and all(p[2] < 0.59 for p in path) and len(path) == 4
+
+
+class _WallValidator:
+    """Segments are free unless they cross the wall x = 0 below z = 1 (a shelf board)."""
+
+    def segment_valid(self, a: np.ndarray, b: np.ndarray, max_displacement: float) -> bool:
+        for s in np.linspace(0.0, 1.0, 21):
+            p = a + s * (b - a)
+            if abs(p[0]) < 0.05 and p[2] < 1.0:
+                return False
+        return True
+
+
+def test_retreat_tips_connect_out_of_one_space_into_the_other():
+    import time
+
+    from mj_manipulator.planning.search import BiTreeSearch, SearchSettings
+    from mj_manipulator.planning.tree import Tree
+
+    space = JointSpace([-2.0, -2.0, 0.0], [2.0, 2.0, 2.0])
+    retreat = Retreat(space, _fk, _jacobian, distance=0.6, step=0.05)
+    settings = SearchSettings(0.1, 0.1, 100, 0.01, 0.05, 4)
+    search = BiTreeSearch(
+        space, _WallValidator(), settings, np.random.default_rng(0), time.perf_counter() + 10.0,
+        retreat=retreat,
+    )  # fmt: skip
+    trees = (Tree(space), Tree(space))
+    start, goal = np.array([-0.5, 0.0, 0.5]), np.array([0.5, 0.0, 0.5])
+    trees[0].add_root(start, 0)
+    trees[1].add_root(goal, 0)
+    assert search.try_direct(trees) is None  # the wall is in the way
+    tips = (search.grow_retreat(trees[0], 0), search.grow_retreat(trees[1], 0))
+    assert len(tips[0]) == 1 and len(tips[1]) == 1  # both hands backed 0.6 m straight up
+    assert np.allclose(trees[0].node(tips[0][0]), [-0.5, 0.0, 1.1], atol=1e-9)
+    found = search.connect_tips(trees, tips, ([0], [0]))
+    assert found == (tips[0][0], tips[1][0])  # tip to tip, over the wall

@@ -323,13 +323,6 @@ class CollisionChecker:
             bad &= visible[g1] & visible[g2]
         return bool(bad.any())
 
-    def _check(self, q: np.ndarray | None) -> bool:
-        if q is not None:
-            return self.is_valid_unchecked(q)
-        d = self._place(q)
-        mujoco.mj_collision(self.model, d)
-        return not self._collides_now()
-
     def is_valid_unchecked(self, q: np.ndarray) -> bool:
         """:meth:`is_valid` for a ``q`` the caller has checked (a float array of shape (dof,)).
 
@@ -361,9 +354,8 @@ class CollisionChecker:
     def _as_q(self, q, name: str = "q") -> np.ndarray:
         """``q`` as a finite real vector of the arm's dof (one check at each public entry).
 
-        A float64 array of the right shape passes on one dot product with zeros (NaN or
-        inf in ``q`` make it NaN; finite values never overflow it); anything else goes
-        through :func:`~mj_manipulator.core.validation.real_array`.
+        A float64 array of the right shape passes on one dot product with zeros (NaN or inf
+        make it NaN, finite values never overflow it); anything else goes to ``real_array``.
         """
         zeros = self._zeros_q
         if (
@@ -393,7 +385,8 @@ class CollisionChecker:
 
     def is_arm_in_collision(self) -> bool:
         """True when the current state (live data, or the frozen snapshot) has a collision."""
-        return not self._check(None)
+        mujoco.mj_collision(self.model, self._place(None))
+        return self._collides_now()
 
     def get_contacts(self, q=None, *, include_allowed: bool = True) -> list[ContactInfo]:
         """Contacts at ``q`` (default: current arm state), named and classified.

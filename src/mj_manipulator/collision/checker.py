@@ -354,15 +354,15 @@ class CollisionChecker:
     def _as_q(self, q, name: str = "q") -> np.ndarray:
         """``q`` as a finite real vector of the arm's dof (one check at each public entry).
 
-        A float64 array of the right shape passes on one dot product with zeros (NaN or inf
-        make it NaN, finite values never overflow it); anything else goes to ``real_array``.
+        A float64 array of the right shape passes on a scalar finiteness test of its values
+        (cheaper than numpy's on a few floats); anything else goes to ``real_array``.
         """
         zeros = self._zeros_q
         if (
             type(q) is np.ndarray
             and q.dtype == zeros.dtype
             and q.shape == zeros.shape
-            and math.isfinite(q.dot(zeros))
+            and all(map(math.isfinite, q.tolist()))
         ):
             return q
         return real_array(q, name, shape=zeros.shape)

@@ -32,8 +32,10 @@ LAYERS = [
     "control",
     "scenarios",
     "skills",
+    "datasets",
     "bt",
     "demos",
+    "batch",
     "apps",
 ]
 RANK = {name: i for i, name in enumerate(LAYERS)}

@@ -36,7 +36,23 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=None, help="seed for layout and planning")
     parser.add_argument("--report", metavar="PATH", help="write the run summary as JSON")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging")
+    commands = parser.add_subparsers(dest="command", metavar="{batch}")
+    batch = commands.add_parser(
+        "batch", help="run many seeds in parallel (process pool or Ray); see docs/batch.md"
+    )
+    from mj_manipulator.batch.cli import add_batch_arguments
+
+    add_batch_arguments(batch)
+    batch.add_argument("-v", "--verbose", action="count", default=0, help="more logging")
     return parser
+
+
+def _builder_reference(robot_name: str) -> str:
+    """``"module:function"`` of a bundled robot's builder (what batch workers call)."""
+    if robot_name not in _ROBOTS:
+        raise ValueError(f"unknown robot {robot_name!r}; robots: {', '.join(robot_names())}")
+    _, module, builder = _ROBOTS[robot_name]
+    return f"{module}:{builder}"
 
 
 def _print_scenarios(out=None) -> None:
@@ -73,14 +89,13 @@ def run_scenario(
     graspable objects, wall time since the robot was built).
     """
     from mj_manipulator.scenarios import load_scenario
-    from mj_manipulator.skills.run_report import RunReport, failures_of, judge_scene
+    from mj_manipulator.skills.run_report import run_function
 
     scenario = load_scenario(scenario_name)
-    functions = scenario.functions
-    if function not in functions:
+    if function not in scenario.functions:
         raise ValueError(
             f"scenario {scenario.name!r} has no function {function!r}; "
-            f"functions: {', '.join(sorted(functions)) or '(none)'}"
+            f"functions: {', '.join(sorted(scenario.functions)) or '(none)'}"
         )
     t0 = time.perf_counter()
     robot = build_robot(robot_name, scenario, seed=seed)
@@ -90,34 +105,19 @@ def run_scenario(
         total = sum(1 for n in env.active_objects() if env.object_type(n).is_graspable)
         printer = PlacementPrinter(total, progress)
         robot.add_result_listener(printer)
-    result, error = None, None
-    with robot.session(physics=physics, viewer=viewer) as ctx:
-        sim0 = ctx.time
-        try:
-            result = scenario.bind(robot)[function]()
-        except Exception as exc:  # a crash is reported, not raised
-            logger.exception("scenario function %s raised", function)
-            error = f"{type(exc).__name__}: {exc}"
-        if physics:
-            ctx.advance(0.5)
-        sim_time = ctx.time - sim0
-        objects, containers = judge_scene(robot)
-    if printer is not None:
-        robot.remove_result_listener(printer)
-    return RunReport(
-        robot=robot_name,
-        scenario=scenario.name,
-        function=function,
-        physics=physics,
-        seed=getattr(robot.scene_record, "seed", seed),
-        wall_time=time.perf_counter() - t0,
-        sim_time=sim_time,
-        objects=objects,
-        containers=containers,
-        failures=failures_of(robot),
-        result=result,
-        error=error,
-    )
+    try:
+        return run_function(
+            robot,
+            scenario,
+            function,
+            robot_name=robot_name,
+            physics=physics,
+            viewer=viewer,
+            started=t0,
+        )
+    finally:
+        if printer is not None:
+            robot.remove_result_listener(printer)
 
 
 def run_headless(args: argparse.Namespace) -> int:
@@ -148,6 +148,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if getattr(args, "command", None) == "batch":
+        from mj_manipulator.batch.cli import run_batch_command
+
+        return run_batch_command(args, _builder_reference)
     if args.list_scenarios:
         _print_scenarios()
         return 0

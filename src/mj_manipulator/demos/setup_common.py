@@ -8,6 +8,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mj_manipulator.core import validation
 from mj_manipulator.scenarios import (
     Scenario,
     ScenarioSpec,
@@ -24,6 +25,8 @@ logger = logging.getLogger(__name__)
 
 #: Name of the box geom whose top face is the worktop.
 WORKTOP_GEOM = "worktop"
+#: Fresh run seeds are drawn from [0, RUN_SEED_BOUND): short enough to type after ``--seed``.
+RUN_SEED_BOUND = 2**31 - 1
 
 
 def add_worktop_table(
@@ -81,6 +84,7 @@ class TabletopRobot(RobotBase):
         self.worktop_geom = worktop_geom
         self.scene_record = None
         self.scenario: Scenario | None = None
+        self._built_state: Any = None
 
     def get_worktop_pose(self) -> WorktopPose:
         """The worktop: top face of the ``worktop`` box geom."""
@@ -104,21 +108,44 @@ class TabletopRobot(RobotBase):
                 open_now(0.0)
         mujoco.mj_forward(self.env.model, self.env.data)
 
-    def reset(self, scene: Any = None, *, seed: int | None = None) -> Any:
-        """Home the robot and (re)apply ``scene`` (defaults to the last one) with ``seed``."""
+    def reset(
+        self, scene: Any = None, *, seed: int | None = None, from_built: bool = False
+    ) -> Any:
+        """Home the robot and (re)apply ``scene`` (defaults to the last one) with ``seed``.
+
+        ``seed`` is the run's one seed: the layout is drawn from it and the robot's
+        generator (grasp choice, planner seeds) restarts from it, so the record's ``seed``
+        replays the whole run. Without one, the scene's own ``seed`` is used, else a fresh
+        one drawn from the robot's generator. ``from_built=True`` first restores the
+        simulation to the state before the first reset (as built), so a reused robot runs
+        a seed exactly as a freshly built one does (batch workers do this).
+        """
         if scene is not None:
             spec, self.scenario = resolve_scenario(scene)
         elif self.scene_record is not None:
             spec = self.scene_record.spec
         else:
             raise ValueError("reset() needs a scene the first time (name, path or scene dict)")
+        if self._built_state is None:
+            self._built_state = self.env.snapshot()
+        elif from_built:
+            self.env.restore(self._built_state)
+        run_seed = self._run_seed(seed, spec.seed)
+        self.rng = np.random.default_rng(run_seed)
         self.home_now()
-        rng = np.random.default_rng(seed) if seed is not None else self.rng
         self.scene_record = apply_scene(
-            self.env, spec, self.get_worktop_pose(), rng, settle_time=0.3
+            self.env, spec, self.get_worktop_pose(), run_seed, settle_time=0.3
         )
         self.home_now()
         if self.ctx is not None:
             self.ctx.hold()
         self._grasp_source = None
         return self.scene_record
+
+    def _run_seed(self, seed: int | None, scene_seed: int | None) -> int:
+        """The given seed, else the scene's, else a fresh one drawn from the robot's generator."""
+        if seed is not None:
+            return validation.integer(seed, "seed", minimum=0)
+        if scene_seed is not None:
+            return int(scene_seed)
+        return int(self.rng.integers(RUN_SEED_BOUND))

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import logging
+import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -10,6 +13,8 @@ from typing import Any
 import numpy as np
 
 from mj_manipulator.core.transforms import pose_to_pos_quat
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass
@@ -169,3 +174,59 @@ def failures_of(robot: Any) -> list[dict[str, Any]]:
                 }
             )
     return out
+
+
+def run_function(
+    robot: Any,
+    scenario: Any,
+    function: str,
+    *,
+    robot_name: str,
+    physics: bool = True,
+    viewer: str = "none",
+    started: float | None = None,
+    on_session: Callable[[Any], None] | None = None,
+) -> RunReport:
+    """Run ``scenario``'s ``function`` on a reset ``robot`` in a new session; judge the result.
+
+    ``scenario`` is a loaded :class:`~mj_manipulator.scenarios.Scenario`. A function that
+    raises is reported (``error``), not raised. ``started`` (a ``time.perf_counter()``
+    value, default now) is where ``wall_time`` counts from; ``on_session(ctx)`` is called
+    once the session is open (attach tick hooks there, e.g. a dataset recorder).
+    """
+    functions = scenario.functions
+    if function not in functions:
+        raise ValueError(
+            f"scenario {scenario.name!r} has no function {function!r}; "
+            f"functions: {', '.join(sorted(functions)) or '(none)'}"
+        )
+    t0 = time.perf_counter() if started is None else started
+    result, error = None, None
+    with robot.session(physics=physics, viewer=viewer) as ctx:
+        if on_session is not None:
+            on_session(ctx)
+        sim0 = ctx.time
+        try:
+            result = scenario.bind(robot)[function]()
+        except Exception as exc:  # a crash is reported, not raised
+            logger.exception("scenario function %s raised", function)
+            error = f"{type(exc).__name__}: {exc}"
+        if physics:
+            ctx.advance(0.5)
+        sim_time = ctx.time - sim0
+        objects, containers = judge_scene(robot)
+    record = getattr(robot, "scene_record", None)
+    return RunReport(
+        robot=robot_name,
+        scenario=scenario.name,
+        function=function,
+        physics=physics,
+        seed=getattr(record, "seed", None),
+        wall_time=time.perf_counter() - t0,
+        sim_time=sim_time,
+        objects=objects,
+        containers=containers,
+        failures=failures_of(robot),
+        result=result,
+        error=error,
+    )

@@ -176,10 +176,13 @@ class Environment:
     """
 
     def __init__(self, source: str | Path | mujoco.MjModel | mujoco.MjSpec) -> None:
+        #: The MjSpec the model was compiled from (None when wrapping an MjModel or a path).
+        self.spec: mujoco.MjSpec | None = None
         if isinstance(source, mujoco.MjModel):
             model = source
         elif isinstance(source, mujoco.MjSpec):
             model = _compile_with_gravcomp_room(source)
+            self.spec = source
         elif isinstance(source, (str, Path)):
             path = Path(source)
             if not path.is_file():

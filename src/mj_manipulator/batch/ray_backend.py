@@ -45,6 +45,10 @@ class _Worker:
 
 
 def _import_ray() -> Any:
+    # Ray re-launches workers through ``uv run`` when the driver was started by it, in a
+    # copy of the working directory without this environment; run them in this
+    # interpreter instead (set the variable yourself to choose otherwise).
+    os.environ.setdefault("RAY_ENABLE_UV_RUN_RUNTIME_ENV", "0")
     try:
         import ray
     except ImportError as exc:  # pragma: no cover - depends on the install

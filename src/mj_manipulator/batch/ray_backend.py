@@ -90,8 +90,10 @@ class RayBackend:
         self.actors_created = 0
 
     def _new_actor(self) -> Any:
+        """A new actor, returned once its process is up (so task timing starts at the task)."""
         self.actors_created += 1
         actor = self._actor_class.remote()
+        self.ray.get(actor.where.remote(), timeout=300)
         self._actors.append(actor)
         return actor
 
@@ -117,8 +119,13 @@ class RayBackend:
         items = list(items)
         pending = deque(range(len(items)))
         idle = list(self._actors[: self.workers])
-        while len(idle) < min(self.workers, len(items)):
-            idle.append(self._new_actor())
+        missing = min(self.workers, len(items)) - len(idle)
+        if missing > 0:  # start them together, then wait for all
+            fresh = [self._actor_class.remote() for _ in range(missing)]
+            self.ray.get([a.where.remote() for a in fresh], timeout=300)
+            self.actors_created += missing
+            self._actors.extend(fresh)
+            idle.extend(fresh)
         running: dict[Any, tuple[int, Any, float]] = {}
         try:
             while pending or running:

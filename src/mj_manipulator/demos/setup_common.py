@@ -108,9 +108,7 @@ class TabletopRobot(RobotBase):
                 open_now(0.0)
         mujoco.mj_forward(self.env.model, self.env.data)
 
-    def reset(
-        self, scene: Any = None, *, seed: int | None = None, from_built: bool = False
-    ) -> Any:
+    def reset(self, scene: Any = None, *, seed: int | None = None, from_built: bool = False) -> Any:
         """Home the robot and (re)apply ``scene`` (defaults to the last one) with ``seed``.
 
         ``seed`` is the run's one seed: the layout is drawn from it and the robot's

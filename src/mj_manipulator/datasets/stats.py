@@ -33,6 +33,7 @@ class RunningStats:
             self.count, self.mean, self.m2, self.min, self.max = n_b, mean_b, m2_b, lo, hi
             return
         assert self.mean is not None and self.m2 is not None
+        assert self.min is not None and self.max is not None
         n_a = self.count
         n = n_a + n_b
         delta = mean_b - self.mean

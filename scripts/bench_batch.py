@@ -6,8 +6,9 @@ Usage::
 
 1. Throughput (runs per minute) of kinematic two-can recycling runs, for 1 and 2 workers
    on the process pool and on a local Ray instance. The configurations are measured
-   interleaved (pool-1, pool-2, ray-1, ray-2, then again), each batch from a cold start
-   (worker start-up and robot builds included), and the medians are quoted with the
+   interleaved (pool-1, pool-2, ray-1, ray-2, then again), each batch from a cold start.
+   Two rates per batch: cold (worker start-up and robot builds included) and steady
+   (after every worker finished its first run); medians are quoted with the
    2-worker/1-worker ratio.
 2. Per-run overhead of the batch layer: the same runs through ``run_batch`` on the serial
    backend (results table, summary, progress) against a plain loop of ``execute_run``,
@@ -52,23 +53,30 @@ def _specs(seeds, scenario=PAIR):
     return [RunSpec("franka", BUILDER, scenario, "sort_all", s, physics=False) for s in seeds]
 
 
-def _batch_rate(backend_name: str, workers: int, runs: int, seed0: int) -> float:
-    """Runs per minute of one cold batch."""
+def _batch_rates(backend_name: str, workers: int, runs: int, seed0: int) -> tuple[float, float]:
+    """(cold, steady) runs per minute of one batch started from nothing.
+
+    Cold counts everything from creating the backend (worker start-up, robot builds) to
+    the last run; steady counts the runs after each worker's first, over the time from
+    the ``workers``-th completion to the last.
+    """
+    t0 = time.perf_counter()
     if backend_name == "pool":
         backend = ProcessPoolBackend(workers)
     else:
         from mj_manipulator.batch.ray_backend import RayBackend
 
         backend = RayBackend(workers)
-    with tempfile.TemporaryDirectory() as out:
-        t0 = time.perf_counter()
-        try:
-            result = run_batch(_specs(range(seed0, seed0 + runs)), backend, out, progress=False)
-        finally:
-            backend.close()
-        elapsed = time.perf_counter() - t0
-    assert all(o.status == "ok" for o in result.outcomes), [o.error for o in result.outcomes]
-    return 60.0 * runs / elapsed
+    done = []
+    try:
+        for result in backend.run(execute_run, _specs(range(seed0, seed0 + runs))):
+            assert result.ok and result.value.status == "ok", result
+            done.append(time.perf_counter())
+    finally:
+        backend.close()
+    cold = 60.0 * runs / (done[-1] - t0)
+    steady = 60.0 * (runs - workers) / (done[-1] - done[workers - 1])
+    return cold, steady
 
 
 def throughput(runs: int, repeats: int) -> dict:
@@ -77,21 +85,27 @@ def throughput(runs: int, repeats: int) -> dict:
     for rep in range(repeats):
         for backend in ("pool", "ray"):
             for workers in (1, 2):
-                rate = _batch_rate(backend, workers, runs, seed0=100 * rep)
-                rates.setdefault(f"{backend}-{workers}", []).append(rate)
-                print(f"  rep {rep} {backend} x{workers}: {rate:.1f} runs/min", flush=True)
+                cold, steady = _batch_rates(backend, workers, runs, seed0=100 * rep)
+                rates.setdefault(f"{backend}-{workers} cold", []).append(cold)
+                rates.setdefault(f"{backend}-{workers} steady", []).append(steady)
+                print(
+                    f"  rep {rep} {backend} x{workers}: {cold:.1f} runs/min cold, "
+                    f"{steady:.1f} steady",
+                    flush=True,
+                )
     med = {k: statistics.median(v) for k, v in rates.items()}
-    return {
-        "runs_per_batch": runs,
-        "median_runs_per_min": med,
-        "speedup_pool_2_over_1": med["pool-2"] / med["pool-1"],
-        "speedup_ray_2_over_1": med["ray-2"] / med["ray-1"],
-        "all": rates,
+    ratios = {
+        f"{b} {kind} 2/1": med[f"{b}-2 {kind}"] / med[f"{b}-1 {kind}"]
+        for b in ("pool", "ray")
+        for kind in ("cold", "steady")
     }
+    return {"runs_per_batch": runs, "median_runs_per_min": med, "ratios": ratios, "all": rates}
 
 
 def overhead(runs: int, repeats: int) -> dict:
     """Seconds per run added by run_batch over a plain loop of execute_run (same process)."""
+    import pyarrow.parquet  # noqa: F401  (imported once up front, as in any long batch)
+
     specs = _specs(range(500, 500 + runs))
     execute_run(specs[0])  # build the robot once
     plain, batch = [], []

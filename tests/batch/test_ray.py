@@ -20,7 +20,13 @@ from mj_manipulator.batch.ray_backend import RayBackend  # noqa: E402
 @pytest.fixture(scope="module")
 def local_ray():
     """One local Ray instance for the module (two CPUs, no dashboard)."""
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(
+        address="local",  # never join another Ray instance running on this machine
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        _node_ip_address="127.0.0.1",
+    )
     ray.cloudpickle.register_pickle_by_value(batch_tasks)
     yield
     ray.shutdown()

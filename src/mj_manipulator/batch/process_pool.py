@@ -40,6 +40,9 @@ from mj_manipulator.core import validation
 logger = logging.getLogger(__name__)
 
 _POLL = 0.2
+#: Thread-pool sizes pinned to one per worker process (unless already set), as Ray does:
+#: one process per core, so BLAS/OpenMP threads would only oversubscribe the cores.
+SINGLE_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _init_worker(log_level: int) -> None:
@@ -79,7 +82,12 @@ def describe_exit(code: int | None) -> str:
 
 
 class ProcessPoolBackend:
-    """``workers`` spawn processes on this machine, recovering from crashed and hung tasks."""
+    """``workers`` spawn processes on this machine, recovering from crashed and hung tasks.
+
+    With ``single_thread`` (default) the workers' BLAS/OpenMP pools get one thread each
+    (``OMP_NUM_THREADS`` etc. are set to 1 in this process's environment, where not set,
+    before the workers are spawned).
+    """
 
     def __init__(
         self,
@@ -88,11 +96,13 @@ class ProcessPoolBackend:
         grace: float = 30.0,
         max_strikes: int = 3,
         log_level: int = logging.WARNING,
+        single_thread: bool = True,
     ) -> None:
         self.workers = validation.integer(workers, "workers", minimum=1)
         self.grace = validation.non_negative(grace, "grace")
         self.max_strikes = validation.integer(max_strikes, "max_strikes", minimum=1)
         self.log_level = log_level
+        self.single_thread = single_thread
         self.pools_created = 0
         self._pool: cf.ProcessPoolExecutor | None = None
         self._procs: dict[int, Any] = {}
@@ -101,6 +111,10 @@ class ProcessPoolBackend:
     def _new_pool(self) -> cf.ProcessPoolExecutor:
         self.pools_created += 1
         self._procs = {}
+        if self.single_thread:
+            # Spawned workers inherit this process's environment, read before numpy loads.
+            for name in SINGLE_THREAD_ENV:
+                os.environ.setdefault(name, "1")
         return cf.ProcessPoolExecutor(
             max_workers=self.workers,
             mp_context=multiprocessing.get_context("spawn"),

@@ -78,8 +78,10 @@ class RayBackend:
                 "log_to_driver": False,
                 "runtime_env": {"env_vars": env} if env else None,
             }
-            if address is None:
+            if address is None:  # a new instance of our own, on loopback
+                kwargs["address"] = "local"
                 kwargs["num_cpus"] = self.workers
+                kwargs["_node_ip_address"] = "127.0.0.1"
             else:
                 kwargs["address"] = address
             kwargs.update(init_kwargs or {})

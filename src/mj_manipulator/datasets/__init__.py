@@ -14,10 +14,16 @@ from pathlib import Path
 from typing import Any
 
 from mj_manipulator.datasets.episode import Episode
-from mj_manipulator.datasets.lerobot import LeRobotWriter, load_lerobot, write_lerobot
+from mj_manipulator.datasets.lerobot import LeRobotWriter, write_lerobot
+from mj_manipulator.datasets.lerobot_load import load_lerobot
 from mj_manipulator.datasets.recorder import EpisodeRecorder
 from mj_manipulator.datasets.robomimic import RobomimicWriter, load_robomimic, write_robomimic
-from mj_manipulator.datasets.video import rendering_available
+from mj_manipulator.datasets.video import (
+    decode_video,
+    encode_video,
+    rendering_available,
+    video_encoding_available,
+)
 
 #: Dataset formats by name.
 FORMATS = ("lerobot", "robomimic")
@@ -28,11 +34,14 @@ __all__ = [
     "EpisodeRecorder",
     "LeRobotWriter",
     "RobomimicWriter",
+    "decode_video",
+    "encode_video",
     "load_dataset",
     "load_lerobot",
     "load_robomimic",
     "open_writer",
     "rendering_available",
+    "video_encoding_available",
     "write_lerobot",
     "write_robomimic",
 ]

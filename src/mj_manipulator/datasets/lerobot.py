@@ -13,8 +13,12 @@ Feature names: ``observation.<key>`` per observation array, ``observation.state`
 ``action`` (commanded joint positions and gripper commands), ``action.<key>`` for the
 other action arrays, ``next.reward`` and ``next.done``; plus the index columns
 ``timestamp``, ``frame_index``, ``episode_index``, ``index`` and ``task_index``. Data
-files roll over at ``data_files_size_in_mb``. Camera video is not written (no encoder is
-bundled); an episode's images are dropped with a warning.
+files roll over at ``data_files_size_in_mb``.
+
+Camera frames (an episode's ``images``, recorded only where offscreen rendering works)
+become ``observation.images.<camera>`` video features, one MP4 per episode and camera
+under ``videos/`` (PyAV, the ``video`` extra); without PyAV they are dropped with a
+warning, and without frames the video features are simply absent.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ import numpy as np
 
 from mj_manipulator.datasets.episode import Episode
 from mj_manipulator.datasets.stats import RunningStats, episode_stats
+from mj_manipulator.datasets.video import encode_video, video_encoding_available
 
 logger = logging.getLogger(__name__)
 
@@ -128,10 +133,19 @@ class LeRobotWriter:
         self._file_bytes = 0
 
     # ------------------------------------------------------------------ writing
-    def _features_of(self, vectors: dict[str, tuple[np.ndarray, list[str]]]) -> dict[str, Any]:
+    def _features_of(
+        self, vectors: dict[str, tuple[np.ndarray, list[str]]], videos: dict[str, np.ndarray]
+    ) -> dict[str, Any]:
         feats: dict[str, Any] = {}
         for name, (arr, names) in vectors.items():
             feats[name] = {"dtype": self.dtype, "shape": [arr.shape[1]], "names": names}
+        for name, frames in videos.items():
+            feats[name] = {
+                "dtype": "video",
+                "shape": list(frames.shape[1:]),
+                "names": ["height", "width", "channels"],
+                "info": None,
+            }
         feats["next.reward"] = {"dtype": "float32", "shape": [1], "names": None}
         feats["next.done"] = {"dtype": "bool", "shape": [1], "names": None}
         for name, dtype in INDEX_FEATURES.items():
@@ -150,6 +164,8 @@ class LeRobotWriter:
         assert self.features is not None
         fields = []
         for name, ft in self.features.items():
+            if ft["dtype"] == "video":
+                continue  # stored as MP4 files, not in the parquet
             base = pa.from_numpy_dtype(np.dtype(ft["dtype"]))
             if ft["names"] is None:  # a scalar per frame
                 fields.append(pa.field(name, base))
@@ -160,15 +176,16 @@ class LeRobotWriter:
     def add_episode(self, episode: Episode) -> int:
         """Append one episode; returns its episode_index."""
         pa = _pa()
-        if episode.images:
-            logger.warning("episode has camera frames; video is not written (no encoder)")
+        videos = self._videos_of(episode)
         vectors = _vectors(episode)
         if self.features is None:
-            self.features = self._features_of(vectors)
+            self.features = self._features_of(vectors, videos)
             self._open_file()
         expected = {k for k, ft in self.features.items() if ft["names"] is not None}
-        if set(vectors) != expected:
-            raise ValueError(f"episode features {sorted(vectors)} differ from {sorted(expected)}")
+        if set(vectors) | set(videos) != expected:
+            raise ValueError(
+                f"episode features {sorted([*vectors, *videos])} differ from {sorted(expected)}"
+            )
         n, ep_index = episode.num_frames, len(self.episode_rows)
         task_index = self.tasks.setdefault(episode.task, len(self.tasks))
         start = self.total_frames
@@ -208,6 +225,8 @@ class LeRobotWriter:
             "success": bool(episode.success),
             "seed": episode.seed,
         }
+        for name, frames in videos.items():
+            row.update(self._write_video(name, frames, ep_index))
         frame_values = {"timestamp": episode.timestamps, "next.reward": episode.rewards}
         for name, values in [*((k, v[0]) for k, v in vectors.items()), *frame_values.items()]:
             self.stats.setdefault(name, RunningStats()).add(values.reshape(n, -1))
@@ -216,6 +235,35 @@ class LeRobotWriter:
         self.episode_rows.append(row)
         self.total_frames += n
         return ep_index
+
+    def _videos_of(self, episode: Episode) -> dict[str, np.ndarray]:
+        """Feature name -> frames of every camera (none without PyAV)."""
+        if not episode.images:
+            return {}
+        if not video_encoding_available():
+            logger.warning("episode has camera frames but PyAV is missing; video not written")
+            return {}
+        return {f"observation.images.{cam}": frames for cam, frames in episode.images.items()}
+
+    def _write_video(self, name: str, frames: np.ndarray, ep_index: int) -> dict[str, Any]:
+        """Encode one episode's camera as its own MP4; its episode-table columns."""
+        chunk, index = divmod(ep_index, self.chunks_size)
+        path = self.root / VIDEO_PATH.format(video_key=name, chunk_index=chunk, file_index=index)
+        info = encode_video(frames, path, float(self.fps))
+        assert self.features is not None
+        self.features[name]["info"] = info
+        pixels = frames.reshape(-1, 3).astype(float) / 255.0
+        stats = episode_stats(pixels)
+        self.stats.setdefault(name, RunningStats()).add(pixels)
+        out: dict[str, Any] = {
+            f"videos/{name}/chunk_index": chunk,
+            f"videos/{name}/file_index": index,
+            f"videos/{name}/from_timestamp": 0.0,
+            f"videos/{name}/to_timestamp": len(frames) / float(self.fps),
+        }
+        for stat, value in stats.items():
+            out[f"stats/{name}/{stat}"] = value
+        return out
 
     def close(self) -> Path:
         """Finish the data file and write tasks, episodes, stats and info; returns the root."""
@@ -243,11 +291,14 @@ class LeRobotWriter:
             "fps": self.fps,
             "splits": {"train": f"0:{len(self.episode_rows)}"},
             "data_path": DATA_PATH,
-            "video_path": None,
+            "video_path": VIDEO_PATH if self._has_video() else None,
             "features": self.features or {},
         }
         (meta / "info.json").write_text(json.dumps(info, indent=2))
         return self.root
+
+    def _has_video(self) -> bool:
+        return any(ft["dtype"] == "video" for ft in (self.features or {}).values())
 
     def __enter__(self) -> LeRobotWriter:
         return self
@@ -262,54 +313,3 @@ def write_lerobot(episodes: Iterable[Episode], root: str | Path, **kwargs: Any) 
         for episode in episodes:
             writer.add_episode(episode)
     return Path(root)
-
-
-def load_lerobot(root: str | Path) -> list[Episode]:
-    """Read every episode of a dataset written by :class:`LeRobotWriter` (float64 arrays)."""
-    pq = _pq()
-    root = Path(root)
-    info = json.loads((root / "meta" / "info.json").read_text())
-    if info.get("codebase_version") != CODEBASE_VERSION:
-        raise ValueError(f"{root}: codebase_version {info.get('codebase_version')!r} is not v3.0")
-    episode_files = sorted((root / "meta" / "episodes").glob("chunk-*/file-*.parquet"))
-    rows = [r for f in episode_files for r in pq.read_table(f).to_pylist()]
-    tasks_table = pq.read_table(root / "meta" / "tasks.parquet").to_pydict()
-    tasks = dict(zip(tasks_table["task_index"], tasks_table["__index_level_0__"], strict=True))
-    features = info["features"]
-    vector_names = [k for k, ft in features.items() if ft["names"] is not None]
-    frames: dict[tuple[int, int], Any] = {}
-    episodes = []
-    for row in sorted(rows, key=lambda r: r["episode_index"]):
-        key = (row["data/chunk_index"], row["data/file_index"])
-        if key not in frames:
-            path = root / info["data_path"].format(chunk_index=key[0], file_index=key[1])
-            frames[key] = pq.read_table(path)
-        table = frames[key]
-        first = int(table.column("index")[0].as_py())
-        part = table.slice(row["dataset_from_index"] - first, row["length"])
-        arrays = {n: np.array(part.column(n).to_pylist(), dtype=float) for n in vector_names}
-        obs, actions, names = {}, {}, {}
-        for name, arr in arrays.items():
-            if name == "observation.state":
-                continue  # derived from joint_pos and gripper
-            if name.startswith("observation."):
-                key_name, group = name[len("observation.") :], "obs"
-                obs[key_name] = arr
-            else:
-                key_name = "joint_pos" if name == "action" else name[len("action.") :]
-                group = "action"
-                actions[key_name] = arr
-            names[f"{group}/{key_name}"] = list(features[name]["names"])
-        task_index = int(part.column("task_index")[0].as_py()) if row["length"] else 0
-        episodes.append(
-            Episode(
-                timestamps=np.array(part.column("timestamp").to_pylist(), dtype=float),
-                observations=obs,
-                actions=actions,
-                names=names,
-                task=tasks.get(task_index, row["tasks"][0] if row["tasks"] else ""),
-                success=bool(row.get("success", False)),
-                seed=row.get("seed"),
-            )
-        )
-    return episodes

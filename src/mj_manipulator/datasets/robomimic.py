@@ -4,7 +4,7 @@ Layout::
 
     data                      attrs: total (frames), env_args (JSON)
     data/demo_<i>             attrs: num_samples, model_file (MJCF text), task, success, seed
-    data/demo_<i>/obs/<key>   (N, k) observations
+    data/demo_<i>/obs/<key>   (N, k) observations; ``<camera>_image`` (N, H, W, 3) uint8
     data/demo_<i>/actions     (N, k) commanded joint positions and gripper commands
     data/demo_<i>/action_<key> further action arrays (teleop EE targets)
     data/demo_<i>/rewards     (N,) sparse: 1 on the last frame of a success
@@ -77,8 +77,8 @@ class RobomimicWriter:
         demo.attrs["task"] = episode.task
         demo.attrs["success"] = bool(episode.success)
         demo.attrs["seed"] = -1 if episode.seed is None else int(episode.seed)
-        if episode.images:
-            logger.warning("episode has camera frames; they are not written to HDF5")
+        for camera, frames in episode.images.items():  # robomimic's image observations
+            obs.create_dataset(f"{camera}_image", data=frames, compression=self.compression)
         self.total += episode.num_frames
         self.count += 1
         if episode.success:
@@ -123,8 +123,14 @@ def load_robomimic(path: str | Path) -> list[Episode]:
         demos = sorted(data, key=lambda n: int(n.split("_")[1]))
         for name in demos:
             demo = data[name]
-            obs = {k: np.asarray(demo["obs"][k][()], dtype=float) for k in demo["obs"]}
-            names = {f"obs/{k}": _names(demo["obs"][k]) for k in demo["obs"]}
+            keys = [k for k in demo["obs"] if not k.endswith("_image")]
+            obs = {k: np.asarray(demo["obs"][k][()], dtype=float) for k in keys}
+            names = {f"obs/{k}": _names(demo["obs"][k]) for k in keys}
+            images = {
+                k[: -len("_image")]: np.asarray(demo["obs"][k][()], dtype=np.uint8)
+                for k in demo["obs"]
+                if k.endswith("_image")
+            }
             actions = {"joint_pos": np.asarray(demo["actions"][()], dtype=float)}
             names["action/joint_pos"] = _names(demo["actions"])
             for key in demo:
@@ -143,6 +149,7 @@ def load_robomimic(path: str | Path) -> list[Episode]:
                     success=bool(demo.attrs.get("success", False)),
                     seed=None if seed < 0 else seed,
                     model_xml=str(demo.attrs.get("model_file", "")) or None,
+                    images=images,
                 )
             )
     return episodes

@@ -53,8 +53,10 @@ def _specs(seeds, scenario=PAIR):
     return [RunSpec("franka", BUILDER, scenario, "sort_all", s, physics=False) for s in seeds]
 
 
-def _batch_rates(backend_name: str, workers: int, runs: int, seed0: int) -> tuple[float, float]:
-    """(cold, steady) runs per minute of one batch started from nothing.
+def _batch_rates(
+    backend_name: str, workers: int, runs: int, seed0: int
+) -> tuple[float, float, float]:
+    """(cold, steady) runs per minute of one batch started from nothing; CPU s per run.
 
     Cold counts everything from creating the backend (worker start-up, robot builds) to
     the last run; steady counts the runs after each worker's first, over the time from
@@ -67,16 +69,17 @@ def _batch_rates(backend_name: str, workers: int, runs: int, seed0: int) -> tupl
         from mj_manipulator.batch.ray_backend import RayBackend
 
         backend = RayBackend(workers)
-    done = []
+    done, cpu = [], []
     try:
         for result in backend.run(execute_run, _specs(range(seed0, seed0 + runs))):
             assert result.ok and result.value.status == "ok", result
             done.append(time.perf_counter())
+            cpu.append(result.value.extra["cpu_time"])
     finally:
         backend.close()
     cold = 60.0 * runs / (done[-1] - t0)
     steady = 60.0 * (runs - workers) / (done[-1] - done[workers - 1])
-    return cold, steady
+    return cold, steady, statistics.median(cpu)
 
 
 def throughput(runs: int, repeats: int) -> dict:
@@ -85,19 +88,20 @@ def throughput(runs: int, repeats: int) -> dict:
     for rep in range(repeats):
         for backend in ("pool", "ray"):
             for workers in (1, 2):
-                cold, steady = _batch_rates(backend, workers, runs, seed0=100 * rep)
+                cold, steady, cpu = _batch_rates(backend, workers, runs, seed0=100 * rep)
                 rates.setdefault(f"{backend}-{workers} cold", []).append(cold)
                 rates.setdefault(f"{backend}-{workers} steady", []).append(steady)
+                rates.setdefault(f"{backend}-{workers} cpu_s_per_run", []).append(cpu)
                 print(
                     f"  rep {rep} {backend} x{workers}: {cold:.1f} runs/min cold, "
-                    f"{steady:.1f} steady",
+                    f"{steady:.1f} steady, {cpu:.2f} CPU s per run",
                     flush=True,
                 )
     med = {k: statistics.median(v) for k, v in rates.items()}
     ratios = {
         f"{b} {kind} 2/1": med[f"{b}-2 {kind}"] / med[f"{b}-1 {kind}"]
         for b in ("pool", "ray")
-        for kind in ("cold", "steady")
+        for kind in ("cold", "steady", "cpu_s_per_run")
     }
     return {"runs_per_batch": runs, "median_runs_per_min": med, "ratios": ratios, "all": rates}
 

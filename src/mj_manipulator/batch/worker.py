@@ -50,12 +50,8 @@ def time_limit(seconds: float | None) -> Iterator[bool]:
     that has it (pool workers and Ray actors run tasks there); elsewhere it yields False
     and the caller's parent-side limit is the only one.
     """
-    usable = (
-        seconds is not None
-        and hasattr(signal, "setitimer")
-        and threading.current_thread() is threading.main_thread()
-    )
-    if not usable:
+    usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    if seconds is None or not usable:
         yield False
         return
 
@@ -63,7 +59,7 @@ def time_limit(seconds: float | None) -> Iterator[bool]:
         raise RunTimeout(f"run exceeded its {seconds:g} s timeout")
 
     previous = signal.signal(signal.SIGALRM, _expired)
-    signal.setitimer(signal.ITIMER_REAL, float(seconds))  # type: ignore[arg-type]
+    signal.setitimer(signal.ITIMER_REAL, float(seconds))
     try:
         yield True
     finally:
@@ -148,6 +144,7 @@ def execute_run(spec: RunSpec) -> RunOutcome:
             from mj_manipulator.datasets import EpisodeRecorder
 
             recorder = EpisodeRecorder(built.robot, every=spec.record.every)
+        cpu0 = time.process_time()
         with time_limit(spec.timeout):
             report = run_function(
                 built.robot,
@@ -164,6 +161,7 @@ def execute_run(spec: RunSpec) -> RunOutcome:
             report=report.to_dict(),
             worker=name,
             build_time=build_time,
+            extra={"cpu_time": time.process_time() - cpu0},
         )
         if recorder is not None:
             outcome.episode = recorder.finish(

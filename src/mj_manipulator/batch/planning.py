@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from mj_manipulator.batch.task_clock import restart as restart_task_clock
 from mj_manipulator.batch.worker import resolve_builder, worker_name
 from mj_manipulator.core import validation
 
@@ -103,6 +104,7 @@ def plan_problem(task: tuple[int, PlanWorld, PlanProblem]) -> PlanOutcome:
 
     index, world, problem = task
     built = _world_for(world)
+    restart_task_clock()  # the timeout covers planning, not the world build
     arm = built.arm
     start = problem.start
     if start is None:

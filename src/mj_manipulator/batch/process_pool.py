@@ -12,9 +12,12 @@ culprit cannot be told apart is retried; after ``max_strikes`` breaks it is repo
 Hung tasks: the worker enforces the timeout itself (see
 :func:`mj_manipulator.batch.worker.time_limit`); should that fail (a hang inside C code
 that never returns to Python), the parent kills the worker ``grace`` seconds after the
-timeout and reports the task as ``timeout``. Workers use the ``spawn`` start method
-(MuJoCo and threads do not fork safely) and ignore SIGINT: Ctrl-C is the parent's to
-handle, which stops the pool and keeps what finished.
+timeout and reports the task as ``timeout``. The timeout counts from the task's start,
+or from its :func:`~mj_manipulator.batch.task_clock.restart` (after a robot build).
+
+Workers use the ``spawn`` start method (MuJoCo and threads do not fork safely) and
+ignore SIGINT: Ctrl-C is the parent's to handle, which stops the pool and keeps what
+finished.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from typing import Any
 
 from mj_manipulator.batch.backends import TaskResult
 from mj_manipulator.batch.spec import STATUS_CRASHED, STATUS_ERROR, STATUS_TIMEOUT
+from mj_manipulator.batch.task_clock import bind as bind_task_marker
 from mj_manipulator.core import validation
 
 logger = logging.getLogger(__name__)
@@ -54,10 +58,11 @@ def _init_worker(log_level: int) -> None:
 def _tracked_call(fn: Callable[[Any], Any], item: Any, index: int, marker_dir: str) -> Any:
     """Run ``fn(item)`` with a marker file naming this process while it runs."""
     marker = Path(marker_dir) / str(index)
-    marker.write_text(f"{os.getpid()} {time.time()}")
+    bind_task_marker(marker)
     try:
         return fn(item)
     finally:
+        bind_task_marker(None)
         marker.unlink(missing_ok=True)
 
 

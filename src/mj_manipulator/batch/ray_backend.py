@@ -5,7 +5,9 @@
 builds its robot on its first run and reuses it after (see
 :mod:`mj_manipulator.batch.worker`). An actor that dies (segfault, ``os._exit``, lost
 node) fails its task as ``crashed`` and is replaced; a task running ``grace`` seconds past
-its timeout has its actor killed and is reported ``timeout``.
+its timeout (counted from dispatch, so ``grace`` also covers an actor's first robot build;
+the worker's own limit covers the run itself) has its actor killed and is reported
+``timeout``.
 
 Ray is optional (``pip install "mj-manipulator[ray]"``) and imported only here.
 """
@@ -64,7 +66,7 @@ class RayBackend:
         workers: int,
         *,
         address: str | None = None,
-        grace: float = 60.0,
+        grace: float = 120.0,
         init_kwargs: dict[str, Any] | None = None,
     ) -> None:
         self.workers = validation.integer(workers, "workers", minimum=1)

@@ -30,6 +30,7 @@ from mj_manipulator.batch.spec import (
     RunSpec,
     failed_outcome,
 )
+from mj_manipulator.batch.task_clock import restart as restart_task_clock
 
 logger = logging.getLogger(__name__)
 
@@ -139,6 +140,7 @@ def execute_run(spec: RunSpec) -> RunOutcome:
     build_time = 0.0
     try:
         built, build_time = _robot_for(spec)
+        restart_task_clock()  # the timeout covers the run, not the build
         recorder = None
         if spec.record is not None:
             from mj_manipulator.datasets import EpisodeRecorder

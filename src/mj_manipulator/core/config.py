@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mj_manipulator.core.validation import vector
+from mj_manipulator.core.transforms import validate_pose
+from mj_manipulator.core.validation import positive_vector, vector
 
 
 @dataclass
@@ -17,12 +18,10 @@ class KinematicLimits:
     acceleration: np.ndarray
 
     def __post_init__(self) -> None:
-        self.velocity = vector(self.velocity, "velocity")
-        self.acceleration = vector(self.acceleration, "acceleration", self.velocity.shape[0])
-        if np.any(self.velocity <= 0):
-            raise ValueError(f"velocity limits must be > 0, got {self.velocity}")
-        if np.any(self.acceleration <= 0):
-            raise ValueError(f"acceleration limits must be > 0, got {self.acceleration}")
+        self.velocity = positive_vector(self.velocity, "velocity")
+        self.acceleration = positive_vector(
+            self.acceleration, "acceleration", self.velocity.shape[0]
+        )
 
     @property
     def dof(self) -> int:
@@ -46,7 +45,13 @@ class KinematicLimits:
 
 @dataclass
 class PlanningDefaults:
-    """Defaults the Arm's planning methods use when a call does not override them."""
+    """Defaults the Arm's planning methods use when a call does not override them.
+
+    This is the one place these defaults are set: ``CBiRRTConfig`` takes its defaults for
+    the same fields from here, and ``CBiRRTConfig.from_planning_defaults`` maps an arm's
+    values onto the planner field by field. ``seed`` is used by the arm only (the planner
+    gets it per call). Every other planner knob has its default in ``CBiRRTConfig``.
+    """
 
     timeout: float = 5.0
     max_iterations: int = 20000
@@ -134,10 +139,7 @@ class ArmConfig:
                 f"got {len(self.actuator_names)}"
             )
         if self.tcp_offset is not None:
-            T = np.asarray(self.tcp_offset, dtype=float)
-            if T.shape != (4, 4):
-                raise ValueError(f"tcp_offset must be a 4x4 transform, got shape {T.shape}")
-            self.tcp_offset = T
+            self.tcp_offset = validate_pose(self.tcp_offset, "tcp_offset")
         if self.home is not None:
             self.home = vector(self.home, "home", len(self.joint_names))
         if (self.ft_force_sensor is None) != (self.ft_torque_sensor is None):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import sys
 import time
@@ -31,7 +32,20 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--scenario", help="scenario name (see --list-scenarios) or a .py path")
     parser.add_argument("--list-scenarios", action="store_true", help="list scenarios and exit")
     parser.add_argument("--kinematic", action="store_true", help="kinematic mode (no physics)")
-    parser.add_argument("--viewer", default="none", choices=["none", "mujoco"])
+    parser.add_argument(
+        "--viewer",
+        default="none",
+        choices=["none", "mujoco", "web"],
+        help="mujoco: desktop window (needs a display); web: browser UI (see docs/web-ui.md)",
+    )
+    parser.add_argument("--port", type=int, default=8080, help="web viewer port (or next free)")
+    parser.add_argument(
+        "--host", default="127.0.0.1", help="web viewer address (0.0.0.0: every interface)"
+    )
+    parser.add_argument("--realtime", action="store_true", help="--run at wall-clock speed")
+    parser.add_argument(
+        "--record-dir", default=".", metavar="DIR", help="folder for web teleop recordings"
+    )
     parser.add_argument("--run", metavar="FUNCTION", help="run a scenario function headless")
     parser.add_argument("--seed", type=int, default=None, help="seed for layout and planning")
     parser.add_argument("--report", metavar="PATH", help="write the run summary as JSON")
@@ -81,12 +95,16 @@ def run_scenario(
     seed: int | None = None,
     viewer: str = "none",
     progress: TextIO | None = None,
+    realtime: bool = False,
+    web: Any | None = None,
 ) -> Any:
     """Build a robot, run one scenario function to the end and judge the result (RunReport).
 
     With ``progress`` (a text stream) a line is printed there as each place finishes, e.g.
     ``placed can_2 in yellow_tote_0 (3/5, 5.2 s)`` (objects placed so far of the scene's
-    graspable objects, wall time since the robot was built).
+    graspable objects, wall time since the robot was built). ``viewer="web"`` serves the
+    run in a browser (``web``: a ``WebViewerConfig``; the address goes to ``progress``);
+    ``realtime`` paces the run to wall-clock time.
     """
     from mj_manipulator.scenarios import load_scenario
     from mj_manipulator.skills.run_report import run_function
@@ -112,12 +130,53 @@ def run_scenario(
             function,
             robot_name=robot_name,
             physics=physics,
-            viewer=viewer,
+            viewer=None if viewer == "web" else viewer,
+            realtime=realtime,
             started=t0,
+            around=(lambda ctx: _web_viewer(ctx, robot, True, web, progress))
+            if viewer == "web"
+            else None,
         )
     finally:
         if printer is not None:
             robot.remove_result_listener(printer)
+
+
+def _web_config(args: argparse.Namespace) -> Any:
+    from mj_manipulator.apps.web import config_from_args
+
+    return config_from_args(args)
+
+
+@contextlib.contextmanager
+def _web_viewer(ctx: Any, robot: Any, enabled: bool, config: Any, out: TextIO | None):
+    """Serve ``ctx`` in a browser for the duration of the block (when ``enabled``)."""
+    if not enabled:
+        yield None
+        return
+    from mj_manipulator.apps.web import WebViewer
+
+    with WebViewer(ctx, robot=robot, config=config) as viewer:
+        print(f"web viewer: {viewer.url}", file=out or sys.stdout, flush=True)
+        yield viewer
+
+
+def report_path_problem(path: str) -> str | None:
+    """Why a JSON report cannot be written to ``path`` (None when it can), found by trying."""
+    target = Path(path)
+    if target.is_dir():
+        return f"--report {path}: is a directory"
+    if not target.parent.is_dir():
+        return f"--report {path}: no directory {target.parent}"
+    existed = target.exists()
+    try:
+        with target.open("a"):
+            pass
+    except OSError as exc:
+        return f"--report {path}: cannot write there ({exc.strerror or exc})"
+    if not existed:
+        target.unlink()
+    return None
 
 
 def run_headless(args: argparse.Namespace) -> int:
@@ -131,6 +190,8 @@ def run_headless(args: argparse.Namespace) -> int:
             seed=args.seed,
             viewer=args.viewer,
             progress=sys.stdout,
+            realtime=args.realtime,
+            web=_web_config(args) if args.viewer == "web" else None,
         )
     except (ValueError, ImportError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -176,6 +237,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.run is not None:
         if args.scenario is None:
             print("error: --run needs --scenario", file=sys.stderr)
+            return 2
+        problem = report_path_problem(args.report) if args.report else None
+        if problem is not None:  # before anything is built
+            print(f"error: {problem}", file=sys.stderr)
             return 2
         return run_headless(args)
     if args.report:

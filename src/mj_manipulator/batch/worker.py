@@ -155,6 +155,7 @@ def execute_run(spec: RunSpec) -> RunOutcome:
                 robot_name=spec.robot,
                 physics=spec.physics,
                 on_session=None if recorder is None else recorder.attach,
+                report_interrupt=False,
             )
         built.runs += 1
         outcome = RunOutcome(

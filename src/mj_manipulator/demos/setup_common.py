@@ -142,8 +142,11 @@ class TabletopRobot(RobotBase):
 
     def _run_seed(self, seed: int | None, scene_seed: int | None) -> int:
         """The given seed, else the scene's, else a fresh one drawn from the robot's generator."""
-        if seed is not None:
-            return validation.integer(seed, "seed", minimum=0)
+        checked = validation.seed(seed)
+        if isinstance(checked, np.random.Generator):
+            return int(checked.integers(RUN_SEED_BOUND))
+        if checked is not None:
+            return int(checked)
         if scene_seed is not None:
             return int(scene_seed)
         return int(self.rng.integers(RUN_SEED_BOUND))

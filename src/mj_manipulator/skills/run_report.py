@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import time
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -183,16 +185,23 @@ def run_function(
     *,
     robot_name: str,
     physics: bool = True,
-    viewer: str = "none",
+    viewer: str | None = "none",
+    realtime: bool = False,
     started: float | None = None,
     on_session: Callable[[Any], None] | None = None,
+    around: Callable[[Any], AbstractContextManager[Any]] | None = None,
+    report_interrupt: bool = True,
 ) -> RunReport:
     """Run ``scenario``'s ``function`` on a reset ``robot`` in a new session; judge the result.
 
     ``scenario`` is a loaded :class:`~mj_manipulator.scenarios.Scenario`. A function that
-    raises is reported (``error``), not raised. ``started`` (a ``time.perf_counter()``
-    value, default now) is where ``wall_time`` counts from; ``on_session(ctx)`` is called
-    once the session is open (attach tick hooks there, e.g. a dataset recorder).
+    raises, calls ``sys.exit`` or is interrupted (Ctrl-C: the robot is E-stopped, then the
+    E-stop is cleared) is reported (``error``), not raised. ``started`` (a
+    ``time.perf_counter()`` value, default now) is where ``wall_time`` counts from;
+    ``on_session(ctx)`` is called once the session is open (attach tick hooks there, e.g. a
+    dataset recorder); ``around(ctx)`` is a context manager held open for the run (e.g. a
+    browser viewer). ``realtime`` paces the session to wall-clock time. With
+    ``report_interrupt=False`` a Ctrl-C is raised instead (a batch stops on it).
     """
     functions = scenario.functions
     if function not in functions:
@@ -202,7 +211,10 @@ def run_function(
         )
     t0 = time.perf_counter() if started is None else started
     result, error = None, None
-    with robot.session(physics=physics, viewer=viewer) as ctx:
+    with (
+        robot.session(physics=physics, viewer=viewer, realtime=realtime) as ctx,
+        around(ctx) if around is not None else contextlib.nullcontext(),
+    ):
         if on_session is not None:
             on_session(ctx)
         sim0 = ctx.time
@@ -211,6 +223,15 @@ def run_function(
         except Exception as exc:  # a crash is reported, not raised
             logger.exception("scenario function %s raised", function)
             error = f"{type(exc).__name__}: {exc}"
+        except SystemExit as exc:  # so is a scenario that exits the process
+            logger.error("scenario function %s called sys.exit(%r)", function, exc.code)
+            error = f"the scenario function called sys.exit({exc.code!r})"
+        except KeyboardInterrupt:
+            if not report_interrupt:
+                raise
+            ctx.estop("Ctrl-C")
+            error = "interrupted (Ctrl-C); the robot was E-stopped"
+            ctx.clear_estop()
         if physics:
             ctx.advance(0.5)
         sim_time = ctx.time - sim0

@@ -37,12 +37,27 @@ def test_bad_seeds_are_an_error(tmp_path, capsys):
     assert code == 2 and "seed" in capsys.readouterr().err
 
 
+def _default_sigint() -> None:
+    """Let the child see Ctrl-C even when these tests run in a background job.
+
+    A shell starts background jobs with SIGINT ignored; the child would inherit that and
+    Python would then install no KeyboardInterrupt handler.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_stops_the_batch_and_keeps_what_finished(tmp_path, panda_dir):
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "mj_manipulator", "batch", "--scenario", PAIR]
     argv += ["--run", "sort_all", "--seeds", "0:12", "--workers", "2", "--kinematic"]
     argv += ["--out", str(out), "--no-progress"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_default_sigint,
+    )
     try:
         deadline = time.time() + 240
         while time.time() < deadline and proc.poll() is None:

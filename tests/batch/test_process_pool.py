@@ -50,7 +50,9 @@ def test_crashed_and_hung_workers_fail_their_own_item_and_the_batch_goes_on():
     assert results[3].failure == "crashed" and "SIGSEGV" in results[3].message
     assert results[5].failure == "error" and "MemoryError" in results[5].message
     assert results[6].failure == "timeout"
-    assert backend.pools_created >= 3  # a new pool after each break with work left
+    # A new pool after a break with work left; two crashes can share one pool's lifetime
+    # when the parent hears of the first only after the second task started (a busy host).
+    assert backend.pools_created >= 2
 
 
 def test_exit_codes_are_described():

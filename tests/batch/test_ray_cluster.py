@@ -41,6 +41,19 @@ def _ray_node(*args: str, env: dict) -> subprocess.Popen:
     )
 
 
+def _connect(address: str, deadline: float) -> None:
+    """``ray.init(address)``, retried until the head's node has registered (slow when busy)."""
+    while True:
+        try:
+            ray.init(address=address, log_to_driver=False)
+            return
+        except (RuntimeError, ConnectionError):
+            ray.shutdown()
+            if time.time() > deadline:
+                raise
+            time.sleep(2.0)
+
+
 def _stop(proc: subprocess.Popen) -> None:
     for sig, wait in ((signal.SIGTERM, 30), (signal.SIGKILL, 10)):
         if proc.poll() is not None:
@@ -68,7 +81,8 @@ def test_a_two_node_cluster_gives_the_same_results(serial_reference, tmp_path):
                     break
             time.sleep(0.5)
         nodes.append(_ray_node(f"--address={address}", *common, env=env))
-        ray.init(address=address, log_to_driver=False)
+        _connect(address, deadline=time.time() + 180)
+        deadline = time.time() + 120  # the worker node's own start-up (slow on a busy host)
         while len([n for n in ray.nodes() if n["Alive"]]) < 2 and time.time() < deadline:
             time.sleep(0.5)
         assert len([n for n in ray.nodes() if n["Alive"]]) == 2

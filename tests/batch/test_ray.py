@@ -6,6 +6,8 @@ import os
 
 # Ray must not relaunch its workers through ``uv run`` (read when ray is imported).
 os.environ.setdefault("RAY_ENABLE_UV_RUN_RUNTIME_ENV", "0")
+# A busy host starts a node's agents slowly; Ray's default wait for them is 30 s.
+os.environ.setdefault("RAY_agent_register_timeout_ms", "120000")
 
 import batch_tasks
 import pytest

@@ -41,9 +41,17 @@ def _ray_node(*args: str, env: dict) -> subprocess.Popen:
     )
 
 
-def _connect(address: str, deadline: float) -> None:
+def _check_running(nodes: list[subprocess.Popen]) -> None:
+    """Fail at once (instead of waiting on a dead cluster) when a ``ray start`` exited."""
+    for node in nodes:
+        if node.poll() is not None:
+            pytest.fail(f"ray start {node.args[3:]} exited with code {node.returncode}")
+
+
+def _connect(address: str, nodes: list[subprocess.Popen], deadline: float) -> None:
     """``ray.init(address)``, retried until the head's node has registered (slow when busy)."""
     while True:
+        _check_running(nodes)
         try:
             ray.init(address=address, log_to_driver=False)
             return
@@ -69,7 +77,12 @@ def test_a_two_node_cluster_gives_the_same_results(serial_reference, tmp_path):
     assert not ray.is_initialized()
     port = _free_port()
     address = f"127.0.0.1:{port}"
-    env = {**os.environ, "RAY_ENABLE_UV_RUN_RUNTIME_ENV": "0"}
+    # A busy host starts a node's agents slowly; Ray's default wait for them is 30 s.
+    env = {
+        **os.environ,
+        "RAY_ENABLE_UV_RUN_RUNTIME_ENV": "0",
+        "RAY_agent_register_timeout_ms": "120000",
+    }
     common = ["--num-cpus=1", "--node-ip-address=127.0.0.1", "--object-store-memory=200000000"]
     head = _ray_node("--head", f"--port={port}", "--include-dashboard=false", *common, env=env)
     nodes = [head]
@@ -79,11 +92,13 @@ def test_a_two_node_cluster_gives_the_same_results(serial_reference, tmp_path):
             with socket.socket() as s:
                 if s.connect_ex(("127.0.0.1", port)) == 0:
                     break
+            _check_running(nodes)
             time.sleep(0.5)
         nodes.append(_ray_node(f"--address={address}", *common, env=env))
-        _connect(address, deadline=time.time() + 180)
+        _connect(address, nodes, deadline=time.time() + 180)
         deadline = time.time() + 120  # the worker node's own start-up (slow on a busy host)
         while len([n for n in ray.nodes() if n["Alive"]]) < 2 and time.time() < deadline:
+            _check_running(nodes)
             time.sleep(0.5)
         assert len([n for n in ray.nodes() if n["Alive"]]) == 2
         backend = RayBackend(2, address=address)

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
+# Appended, not prepended: ``from conftest import ...`` elsewhere must find tests/conftest.py.
+sys.path.append(str(Path(__file__).parent))
 
 from batch_support import pair_specs
 

@@ -190,11 +190,15 @@ def test_frozen_readings_hold_at_the_last_command_not_the_stale_reading(make_fra
 def test_a_fault_in_the_background_loop_leaves_the_loop_running(make_franka_can_scene):
     _, arm, driver, ctx = _context(make_franka_can_scene)
     with ctx:
-        ctx.start_background(realtime=False)
+        ctx.start_background(realtime=True)  # paced, so the 3.2 s sweep is still running
         results = []
+        q0 = arm.get_joint_positions()
         worker = threading.Thread(target=lambda: results.append(ctx.execute(_sweep(arm))))
         worker.start()
-        time.sleep(0.3)
+        deadline = time.monotonic() + 20.0
+        while np.abs(arm.get_joint_positions() - q0).max() < 1e-3:  # until the arm moves
+            assert time.monotonic() < deadline, "the sweep never started"
+            time.sleep(0.01)
         driver.inject("raise_read")
         worker.join(20.0)
         assert results and results[0].status is ExecutionStatus.FAULT

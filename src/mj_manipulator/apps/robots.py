@@ -6,6 +6,8 @@ import importlib
 import inspect
 from typing import Any
 
+from mj_manipulator.core import model_cache
+
 #: CLI name -> (display name, setup module, builder function). Add your own with
 #: :func:`register_robot`; the builder is called as ``builder(scenario, seed=seed)``, plus
 #: ``model=`` (``"auto"``, ``"menagerie"`` or ``"builtin"``) when one is asked for.
@@ -39,17 +41,20 @@ def build_robot(
     """Build a bundled robot by CLI name, with object pools sized for ``scenario``.
 
     ``model`` (``"auto"``, ``"menagerie"``, ``"builtin"``) picks where the robot model comes
-    from; None leaves it to the builder (the bundled ones default to ``"auto"``).
+    from; None leaves it to the builder (the bundled ones default to ``"auto"``). The model
+    comes from the compiled-model cache when an earlier run built the same one
+    (:mod:`mj_manipulator.core.model_cache`; ``MJM_MODEL_CACHE=0`` turns that off).
     """
     if name not in ROBOTS:
         raise ValueError(f"unknown robot {name!r}; robots: {', '.join(robot_names())}")
     _, module, builder = ROBOTS[name]
     build = getattr(importlib.import_module(module), builder)
-    if model is None or (model == "auto" and not _takes_model(build)):
-        return build(scenario, seed=seed)
-    if not _takes_model(build):
+    if model is not None and model != "auto" and not _takes_model(build):
         raise ValueError(f"robot {name!r} has one model; its builder takes no model={model!r}")
-    return build(scenario, seed=seed, model=model)
+    with model_cache.enabled():
+        if model is None or not _takes_model(build):
+            return build(scenario, seed=seed)
+        return build(scenario, seed=seed, model=model)
 
 
 def _takes_model(build: Any) -> bool:

@@ -13,6 +13,7 @@ from mj_manipulator.planning.endpoints import EndpointSet
 from mj_manipulator.planning.joint_space import JointSpace
 from mj_manipulator.planning.motion_validator import MotionValidator
 from mj_manipulator.planning.result import PlanStatus
+from mj_manipulator.planning.retreat import Retreat
 from mj_manipulator.planning.tree import Tree
 
 
@@ -52,7 +53,8 @@ class BiTreeSearch:
     Edges are checked with ``validator`` at ``settings.check_displacement`` (m of robot
     motion between checks; coarser than the final resolution makes the search lazy — the
     returned path is validated again by the caller). With a ``projector`` every extension
-    is a sequence of short steps projected onto the constraint set.
+    is a sequence of short steps projected onto the constraint set. With a ``retreat``,
+    every root (fixed or sampled) first grows a straight end-effector retreat.
     """
 
     def __init__(
@@ -65,8 +67,10 @@ class BiTreeSearch:
         abort_fn: Callable[[], bool] | None = None,
         projector: ConstraintProjector | None = None,
         edge_check: Callable[[np.ndarray, np.ndarray], bool] | None = None,
+        retreat: Retreat | None = None,
     ) -> None:
         self.space = space
+        self.retreat = retreat
         self.edge_check = edge_check
         self.validator = validator
         self.settings = settings
@@ -169,7 +173,49 @@ class BiTreeSearch:
         t = time.perf_counter()
         roots = side.sample_roots(self.rng)
         self.ik_time += time.perf_counter() - t
-        return [tree.add_root(q, label) for q, label in roots]
+        added = [tree.add_root(q, label) for q, label in roots]
+        for i in added:
+            self.grow_retreat(tree, i)
+        return added
+
+    def grow_retreat(self, tree: Tree, i: int) -> list[int]:
+        """Add the end-effector retreats from node ``i`` (when there is a retreat); their tips."""
+        if self.retreat is None:
+            return []
+        self.poll()
+        tips = []
+        for path in self.retreat.paths(tree.node(i).copy(), self.edge_valid):
+            k = i
+            for q in path:
+                k = tree.add(q, k)
+            tips.append(k)
+        return tips
+
+    def connect_tips(
+        self,
+        trees: tuple[Tree, Tree],
+        tips: tuple[list[int], list[int]],
+        roots: tuple[list[int], list[int]],
+    ) -> tuple[int, int] | None:
+        """Straight (or projected) connections between retreat tips and the other side's
+        roots and tips, nearest pairs first (out of one narrow space, into the other)."""
+        starts, goals = trees
+        pairs = [(a, b) for a in tips[0] for b in tips[1] + roots[1]]
+        pairs += [(a, b) for a in roots[0] for b in tips[1]]
+        if not pairs:
+            return None
+        space = self.space
+        dist = [space.distance(starts.node(a), goals.node(b)) for a, b in pairs]
+        for n in np.argsort(dist, kind="stable")[: self.settings.direct_connect_goals]:
+            a, b = pairs[int(n)]
+            self.poll()
+            piece = self.local_path(starts.node(a).copy(), goals.node(b))
+            if piece is not None:
+                k = a
+                for q in piece[:-1]:
+                    k = starts.add(q, k)
+                return k, b
+        return None
 
     def try_direct(self, trees: tuple[Tree, Tree]) -> tuple[int, int] | None:
         """Straight (or projected) connections from each start root to its nearest goals."""
@@ -202,6 +248,17 @@ class BiTreeSearch:
             found = self.try_direct(trees)
             if found is not None:
                 return found
+            if self.retreat is not None:
+                tips: tuple[list[int], list[int]] = ([], [])
+                roots: tuple[list[int], list[int]] = ([], [])
+                for k, tree in enumerate(trees):
+                    for i in range(len(tree)):  # the roots (and what try_direct added)
+                        if tree.is_root(i):
+                            roots[k].append(i)
+                            tips[k].extend(self.grow_retreat(tree, i))
+                found = self.connect_tips(trees, tips, roots)
+                if found is not None:
+                    return found
         a = 0
         while True:
             self.poll()

@@ -142,26 +142,23 @@ def test_unreadable_entries_are_replaced_and_old_ones_evicted(model_dir, cache, 
 
 
 def test_keying_the_bundled_robots_is_safe():
-    """Keys of the Menagerie setups, in a child process (a binding crash must not kill pytest)."""
+    """Keys of the bundled robots' models from every available source, in a child process
+    (a binding crash must not kill pytest)."""
+    from helpers import MODEL_SOURCES
+
     code = textwrap.dedent(
-        """
-        import mujoco
+        f"""
         from mj_manipulator.core.model_cache import spec_key
-        from mj_manipulator.world.menagerie import menagerie_scene
-        for name in ("franka_emika_panda", "kuka_iiwa_14", "universal_robots_ur5e"):
-            spec = mujoco.MjSpec.from_file(str(menagerie_scene(name)))
-            key = spec_key(spec)
-            spec.compile()
-            assert key is not None and spec_key(spec) == key, name
+        from mj_manipulator.world.model_source import model_spec
+        for source in {list(MODEL_SOURCES)!r}:
+            for name in ("franka_emika_panda", "kuka_iiwa_14", "universal_robots_ur5e"):
+                spec = model_spec(name, source)
+                key = spec_key(spec)
+                spec.compile()
+                assert key is not None and spec_key(spec) == key, (source, name)
         print("ok")
         """
     )
-    try:
-        from mj_manipulator.world.menagerie import menagerie_scene
-
-        menagerie_scene("franka_emika_panda")
-    except Exception as exc:  # pragma: no cover - models unavailable
-        pytest.skip(f"Menagerie models unavailable: {exc}")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"

@@ -16,7 +16,7 @@ from mj_manipulator.batch import DatasetSettings, SerialBackend, run_batch
 
 
 @pytest.fixture(scope="session")
-def serial_reference(tmp_path_factory, panda_dir):
+def serial_reference(tmp_path_factory):
     """The pair runs of SEEDS in this process (one robot reused), with a LeRobot dataset."""
     out = tmp_path_factory.mktemp("serial")
     dataset = DatasetSettings(out / "dataset", "lerobot")

@@ -46,7 +46,7 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def test_ctrl_c_stops_the_batch_and_keeps_what_finished(tmp_path, panda_dir):
+def test_ctrl_c_stops_the_batch_and_keeps_what_finished(tmp_path):
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "mj_manipulator", "batch", "--scenario", PAIR]
     argv += ["--run", "sort_all", "--seeds", "0:12", "--workers", "2", "--kinematic"]

@@ -36,7 +36,7 @@ def _plan(workers):
         backend.close()
 
 
-def test_one_and_two_workers_plan_identical_paths(panda_dir):
+def test_one_and_two_workers_plan_identical_paths():
     one, two = _plan(1), _plan(2)
     assert len({o.worker for o in one}) == 1 and len({o.worker for o in two}) == 2
     for a, b in zip(one, two, strict=True):

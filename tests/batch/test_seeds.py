@@ -16,13 +16,13 @@ def _run(seed):
     return run_scenario("franka", PAIR, "sort_all", physics=False, seed=seed).to_dict()
 
 
-def test_the_same_seed_gives_the_same_run_and_is_the_one_reported(panda_dir):
+def test_the_same_seed_gives_the_same_run_and_is_the_one_reported():
     first, second = _run(3), _run(3)
     assert first["seed"] == 3 == second["seed"]
     assert_same_run(first, second)
 
 
-def test_the_seed_printed_without_seed_replays_the_run(tmp_path, panda_dir):
+def test_the_seed_printed_without_seed_replays_the_run(tmp_path):
     report_path = tmp_path / "run.json"
     argv = [sys.executable, "-m", "mj_manipulator", "--scenario", PAIR, "--run", "sort_all"]
     proc = subprocess.run(

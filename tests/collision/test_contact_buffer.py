@@ -9,15 +9,14 @@ import pytest
 from mj_manipulator.collision.checker import CollisionChecker
 from mj_manipulator.collision.contact_buffer import ContactBuffer
 from mj_manipulator.collision.grasp_manager import GraspManager
-from mj_manipulator.world.menagerie import menagerie_scene
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
 
 
 @pytest.fixture(scope="module")
-def cluttered(panda_dir):
+def cluttered(builtin_panda):
     """Panda scene with a table and free cans resting on it (environment contacts)."""
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
+    spec = builtin_panda.spec()
     table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, 0.2])
     table.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
     for i in range(4):

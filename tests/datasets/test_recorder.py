@@ -12,7 +12,7 @@ SCENE = {"objects": {"can": 2}}
 
 
 @pytest.fixture(scope="module")
-def robot(panda_dir):
+def robot():
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
     return build_franka_robot(SCENE, seed=0)

@@ -31,7 +31,7 @@ def _episode_with_camera(n=12) -> Episode:
     )
 
 
-def test_without_rendering_the_recorder_records_no_video(panda_dir):
+def test_without_rendering_the_recorder_records_no_video():
     from mj_manipulator.demos.franka_setup import build_franka_robot
 
     if rendering_available():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+
 import mujoco
 import numpy as np
 
@@ -32,3 +34,12 @@ def reach(env, site_pos, q0=None) -> np.ndarray:
         q = np.clip(q, model.jnt_range[:7, 0], model.jnt_range[:7, 1])
     assert np.linalg.norm(err) < 1e-8, "test IK did not converge"
     return q
+
+
+def default_sigint() -> None:
+    """Give a child process the default Ctrl-C handling (pass as ``preexec_fn``).
+
+    A shell starts background jobs with SIGINT ignored; a child would inherit that, and
+    Python would then install no KeyboardInterrupt handler, so a test's SIGINT would vanish.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

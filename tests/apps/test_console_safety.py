@@ -9,6 +9,7 @@ import time
 
 import pytest
 
+from helpers import default_sigint
 from mj_manipulator.apps.console_safety import (
     INTERRUPTED,
     CommandReporter,
@@ -45,6 +46,7 @@ class _Session:
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
+            preexec_fn=default_sigint,
         )
         self.lines: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)

@@ -12,6 +12,7 @@ import time
 import pyarrow.parquet as pq
 from batch_support import PAIR
 
+from helpers import default_sigint
 from mj_manipulator.apps.cli import make_parser
 from mj_manipulator.batch.table import read_rows
 
@@ -37,15 +38,6 @@ def test_bad_seeds_are_an_error(tmp_path, capsys):
     assert code == 2 and "seed" in capsys.readouterr().err
 
 
-def _default_sigint() -> None:
-    """Let the child see Ctrl-C even when these tests run in a background job.
-
-    A shell starts background jobs with SIGINT ignored; the child would inherit that and
-    Python would then install no KeyboardInterrupt handler.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def test_ctrl_c_stops_the_batch_and_keeps_what_finished(tmp_path, panda_dir):
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "mj_manipulator", "batch", "--scenario", PAIR]
@@ -56,7 +48,7 @@ def test_ctrl_c_stops_the_batch_and_keeps_what_finished(tmp_path, panda_dir):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        preexec_fn=_default_sigint,
+        preexec_fn=default_sigint,
     )
     try:
         deadline = time.time() + 240

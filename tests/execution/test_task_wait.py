@@ -1,6 +1,7 @@
 """Waiting for a task: interrupts and exceptions leave no orphan task and no owned arm."""
 
 import _thread
+import signal
 import threading
 import time
 
@@ -20,6 +21,15 @@ def _line(q0, q1, n):
     return Trajectory(np.arange(n) * dt, positions, velocities, accelerations, entity="franka")
 
 
+@pytest.fixture
+def ctrl_c_raises():
+    """Ctrl-C raises KeyboardInterrupt here, even when the suite runs with SIGINT ignored
+    (a background job): ``_thread.interrupt_main`` does nothing for an ignored signal."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def _interrupt_main_after(seconds):
     timer = threading.Timer(seconds, _thread.interrupt_main)
     timer.start()
@@ -27,7 +37,9 @@ def _interrupt_main_after(seconds):
 
 
 @pytest.mark.parametrize("background", [False, True])
-def test_ctrl_c_inside_execute_cancels_the_task_and_frees_the_arm(franka_can_scene, background):
+def test_ctrl_c_inside_execute_cancels_the_task_and_frees_the_arm(
+    franka_can_scene, background, ctrl_c_raises
+):
     env, arm = franka_can_scene
     q0 = arm.get_joint_positions()
     with SimContext(env.model, env.data, {"franka": arm}, physics=True, realtime=True) as ctx:

@@ -280,7 +280,7 @@ class TestSixDofFastPath:
             np.testing.assert_allclose(np.array(fast), np.array(slow), atol=1e-9)
 
     @pytest.mark.parametrize("name", ["panda", "iiwa"])
-    def test_seven_dof_matches_the_general_path(self, request, name):
+    def test_seven_dof_matches_the_general_path(self, request, model_source, name):
         # the 7-DOF fast path trusts EAIK's exact rows and de-duplicates while ordering;
         # the general loop FK-checks, wraps and de-duplicates first: same answer
         arm = request.getfixturevalue(name)

@@ -114,7 +114,14 @@ def test_servo_never_enters_a_collision_with_a_checker(robot):
     checker = CollisionChecker.for_arm(arm, robot.grasp_manager)
     with robot.session(physics=False) as ctx:
         below = _offset_target(arm, [0.0, 0.0, -0.50], 0.0)  # under the worktop surface
-        outcome = servo_to_pose(arm, ctx, below, speed=SpeedProfile(linear=0.2), checker=checker)
+        outcome = servo_to_pose(
+            arm,
+            ctx,
+            below,
+            speed=SpeedProfile(linear=0.2),
+            checker=checker,
+            collision_avoidance=False,  # the gate alone
+        )
         assert outcome.kind is OutcomeKind.COLLISION
         assert checker.is_valid(arm.get_joint_positions())
         assert outcome.position_error > 0.05
@@ -266,7 +273,9 @@ def test_retract_keeps_what_it_got_when_a_collision_blocks(robot):
     checker = CollisionChecker.for_arm(arm, robot.grasp_manager)
     with robot.session(physics=False) as ctx:
         down = np.array([0, 0, -0.1, 0, 0, 0])
-        blocked = safe_retract(arm, ctx, down, 0.6, checker=checker, speed=SpeedProfile(0.2))
+        blocked = safe_retract(
+            arm, ctx, down, 0.6, checker=checker, speed=SpeedProfile(0.2), collision_avoidance=False
+        )
         assert blocked.kind is OutcomeKind.COLLISION and not blocked.success
         assert 0.3 < blocked.distance < 0.6 and "of 0.6000 m" in blocked.message
         q_stop = arm.get_joint_positions()
@@ -282,9 +291,11 @@ def test_retract_backs_out_of_a_collision_it_starts_in(robot):
     checker = CollisionChecker.for_arm(arm, robot.grasp_manager)
     with robot.session(physics=False) as ctx:
         down = np.array([0, 0, -0.1, 0, 0, 0])
-        safe_retract(arm, ctx, down, 0.6, checker=checker, speed=SpeedProfile(0.2))
+        safe_retract(
+            arm, ctx, down, 0.6, checker=checker, speed=SpeedProfile(0.2), collision_avoidance=False
+        )
         # Push 5 mm into the worktop without a checker, then retreat with one.
-        safe_retract(arm, ctx, down, 0.005)
+        safe_retract(arm, ctx, down, 0.005, collision_avoidance=False)
         assert not checker.is_valid(arm.get_joint_positions())
         up = safe_retract(arm, ctx, -down, 0.05, checker=checker)
         assert up.kind is OutcomeKind.SUCCESS
@@ -338,12 +349,14 @@ def test_collision_gate_admits_free_and_escaping_steps_only(robot):
     gate = CollisionGate(checker)
     q_free = arm.get_joint_positions()
     assert gate.reset(q_free) and gate.admits(q_free)
+    down = [0, 0, -0.1, 0, 0, 0]
     with robot.session(physics=False) as ctx:
-        safe_retract(arm, ctx, [0, 0, -0.1, 0, 0, 0], 0.6, checker=checker, speed=SpeedProfile(0.2))
+        kw = {"collision_avoidance": False}
+        safe_retract(arm, ctx, down, 0.6, checker=checker, speed=SpeedProfile(0.2), **kw)
         q_touch = arm.get_joint_positions()
-        safe_retract(arm, ctx, [0, 0, -0.1, 0, 0, 0], 0.004)
+        safe_retract(arm, ctx, down, 0.004, **kw)
         q_in = arm.get_joint_positions()
-        safe_retract(arm, ctx, [0, 0, -0.1, 0, 0, 0], 0.004)
+        safe_retract(arm, ctx, down, 0.004, **kw)
         q_deeper = arm.get_joint_positions()
     assert not gate.admits(q_in)  # free -> colliding is refused
     assert not gate.reset(q_in)

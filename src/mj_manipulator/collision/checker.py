@@ -59,6 +59,7 @@ from mj_manipulator.collision.held_objects import (
     move_with_carriers,
 )
 from mj_manipulator.collision.pair_bounds import BoundRows, PairBounds
+from mj_manipulator.core.mujoco_model import subtree_mask
 
 if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.core.protocols import ArmLike
@@ -379,6 +380,14 @@ class CollisionChecker:
     def _segment_of_geoms(self) -> np.ndarray:
         held = [(h.body_id, h.carrier_body_id) for h in self._held]
         return geom_segments(self.model, self._body_segment, held)
+
+    def geom_carrier_bodies(self) -> np.ndarray:
+        """Per geom, the body whose motion moves it: its own, or a held object's carrier."""
+        self._refresh_grasp_state()
+        carrier = self.model.geom_bodyid.astype(np.intp)
+        for h in self._held:
+            carrier[subtree_mask(self.model, h.body_id)[self.model.geom_bodyid]] = h.carrier_body_id
+        return carrier
 
     def geom_driving_joints(self) -> np.ndarray:
         """Per geom, the index into ``joint_names`` of the last arm joint moving it (-1: none)."""

@@ -137,6 +137,10 @@ def _quiet_stdout():
         os.close(saved)
 
 
+#: Public name of the stdout silencer, for the other OSQP users in this package.
+quiet_stdout = _quiet_stdout
+
+
 def upper_triangle_csc(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """CSC layout of a dense ``n x n`` upper triangle: (indptr, indices, rows, cols).
 

@@ -9,8 +9,12 @@ scale ``L`` and the box ``[lb, ub]`` combines the joint velocity limits with the
 position limits turned into velocity limits for the step ``dt``. See
 ``docs/cartesian-control.md`` for the derivation.
 
+With ``collision_avoidance`` the QP also keeps every near geom pair apart with a velocity
+damper ``ḋ >= -gain (d - d_safe) / dt`` (solved with OSQP; the box QP when nothing is near).
+
 - :mod:`.types`: the configuration, the step and motion results, the twist frames;
 - :mod:`.step`: one control step (kinematics, bounds, QP solve);
+- :mod:`.clearance`: the clearance rows (near pairs, distance-rate Jacobians) and solver;
 - :mod:`.motions`: :class:`CartesianController` with the multi-step motions ``move``,
   ``move_until_contact`` and ``move_to``.
 """
@@ -19,12 +23,15 @@ from mj_manipulator.control.cartesian.motions import CartesianController
 from mj_manipulator.control.cartesian.step import CartesianStepper
 from mj_manipulator.control.cartesian.types import (
     FRAMES,
+    LIMIT_COLLISION,
     LIMIT_JOINT,
     LIMIT_VELOCITY,
+    AvoidanceOption,
     CartesianControllerConfig,
     CartesianMoveResult,
     CartesianStepResult,
     CartesianTermination,
+    CollisionAvoidance,
     Executor,
     steps_within,
 )
@@ -36,15 +43,18 @@ from mj_manipulator.control.cartesian_qp import (
 
 __all__ = [
     "FRAMES",
+    "LIMIT_COLLISION",
     "LIMIT_JOINT",
     "LIMIT_VELOCITY",
     "SOLVER_NAMES",
+    "AvoidanceOption",
     "CartesianController",
     "CartesianControllerConfig",
     "CartesianMoveResult",
     "CartesianStepResult",
     "CartesianStepper",
     "CartesianTermination",
+    "CollisionAvoidance",
     "Executor",
     "OsqpSettings",
     "ProjectedGradientSettings",

@@ -18,6 +18,7 @@ import numpy as np
 from mj_manipulator.control.cartesian.step import CartesianStepper
 from mj_manipulator.control.cartesian.types import (
     FRAMES,
+    AvoidanceOption,
     CartesianMoveResult,
     CartesianStepResult,
     CartesianTermination,
@@ -94,6 +95,7 @@ class CartesianController(CartesianStepper):
         max_duration: float = 10.0,
         stop_condition: Callable[[], bool] | None = None,
         executor: Executor | Any | None = None,
+        collision_avoidance: AvoidanceOption = None,
     ) -> CartesianMoveResult:
         """Follow a constant twist until max_distance, max_duration, stop_condition or a stall.
 
@@ -107,10 +109,14 @@ class CartesianController(CartesianStepper):
         the robot by one control period ``dt``. ``stop_condition()`` is checked before the
         first step and after every applied step. Gives up (``NO_PROGRESS``) when progress
         stays below ``stall_fraction`` of the commanded step for ``stall_steps`` steps.
+        ``collision_avoidance`` (see :meth:`step`) keeps near geom pairs apart: the EE
+        slides along an obstacle, or stalls against it (``NO_PROGRESS``, the last step's
+        ``limiting_factor`` is ``"collision"``).
         """
         v = check.twist(twist)
         dt = check.positive(dt, "dt")
         frame = check.choice(frame, "frame", FRAMES)
+        avoidance = self._avoidance(collision_avoidance)
         max_duration = check.positive(max_duration, "max_duration")
         if max_distance is not None:
             max_distance = check.positive(max_distance, "max_distance")
@@ -158,7 +164,7 @@ class CartesianController(CartesianStepper):
             if size > max_correction:
                 correction *= max_correction / size
             prev_pos, prev_rot = self._pos.copy(), self._rot.copy()
-            last = self._solve(nominal * scale + correction, dt, "world", q)
+            last = self._solve(nominal * scale + correction, dt, "world", q, avoidance)
             apply(last.q_next, last.qd)
             q = last.q_next
             steps += 1
@@ -203,8 +209,13 @@ class CartesianController(CartesianStepper):
         max_distance: float | None = None,
         max_duration: float = 10.0,
         executor: Executor | Any | None = None,
+        collision_avoidance: AvoidanceOption = None,
     ) -> CartesianMoveResult:
-        """Follow ``twist`` until ``contact_fn()`` is true; success only when contact happened."""
+        """Follow ``twist`` until ``contact_fn()`` is true; success only when contact happened.
+
+        Clearance constraints keep the hand from touching anything, so with
+        ``collision_avoidance`` use ``CollisionAvoidance(hand_contact=True)``.
+        """
         if not callable(contact_fn):
             raise TypeError("contact_fn must be a callable returning bool")
         result = self.move(
@@ -215,6 +226,7 @@ class CartesianController(CartesianStepper):
             max_duration=max_duration,
             stop_condition=contact_fn,
             executor=executor,
+            collision_avoidance=collision_avoidance,
         )
         result.success = result.termination is CartesianTermination.STOP_CONDITION
         return result
@@ -232,6 +244,7 @@ class CartesianController(CartesianStepper):
         gain: float | None = None,
         stop_condition: Callable[[], bool] | None = None,
         executor: Executor | Any | None = None,
+        collision_avoidance: AvoidanceOption = None,
     ) -> CartesianMoveResult:
         """Servo the EE to ``target_pose`` (4x4, world) with a clipped proportional twist.
 
@@ -239,8 +252,11 @@ class CartesianController(CartesianStepper):
         ``speed`` (m/s) nor ``angular_speed`` (rad/s) is exceeded, which moves on a straight
         line in position and a single axis in rotation. Converged when the commanded pose
         is within ``tolerance_pos`` metres and ``tolerance_rot`` radians of the target.
+        With ``collision_avoidance`` (see :meth:`step`) a target behind an obstacle ends in
+        ``NO_PROGRESS`` against it instead of a collision.
         """
         T_target = validate_pose(target_pose, "target_pose")
+        avoidance = self._avoidance(collision_avoidance)
         dt = check.positive(dt, "dt")
         speed = check.positive(speed, "speed")
         angular_speed = check.positive(angular_speed, "angular_speed")
@@ -283,7 +299,7 @@ class CartesianController(CartesianStepper):
                 scale = angular_speed / (gain * rot_norm)
             command = np.concatenate((err_pos, err_rot)) * (gain * scale)
             prev_pos = self._pos.copy()
-            last = self._solve(command, dt, "world", q)
+            last = self._solve(command, dt, "world", q, avoidance)
             apply(last.q_next, last.qd)
             q = last.q_next
             steps += 1

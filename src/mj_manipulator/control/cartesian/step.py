@@ -20,12 +20,18 @@ from typing import TYPE_CHECKING, Self
 import mujoco
 import numpy as np
 
+from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.control.cartesian.clearance import ClearanceRows
 from mj_manipulator.control.cartesian.types import (
     FRAMES,
+    LIMIT_COLLISION,
     LIMIT_JOINT,
     LIMIT_VELOCITY,
+    AvoidanceOption,
     CartesianControllerConfig,
     CartesianStepResult,
+    CollisionAvoidance,
+    resolve_avoidance,
 )
 from mj_manipulator.control.cartesian_qp import make_box_qp_solver
 from mj_manipulator.core import validation as check
@@ -40,6 +46,8 @@ logger = logging.getLogger(__name__)
 _SHRINK = 1.0 - 8.0 * np.finfo(float).eps
 # Stand-in range for continuous joints: far beyond any velocity bound, still finite.
 _UNBOUNDED = 1e100
+# Slack (m/s) or row multiplier above which a clearance row counts as limiting the step.
+_ROW_ACTIVE = 1e-7
 
 
 def _as_index(indices) -> np.ndarray | slice:
@@ -54,10 +62,20 @@ class CartesianStepper:
     """Single control steps of :class:`CartesianController`: kinematics, bounds and the QP.
 
     Kinematics are evaluated in a private ``MjData``, so nothing here touches the
-    simulation; one instance keeps one QP warm start and is not thread-safe.
+    simulation; one instance keeps one QP warm start and is not thread-safe. ``checker``
+    (default: a grasp-aware ``CollisionChecker`` of the arm, built on first use) decides
+    which geom pairs the clearance constraints keep apart.
     """
 
-    def __init__(self, arm: Arm, config: CartesianControllerConfig | None = None) -> None:
+    def __init__(
+        self,
+        arm: Arm,
+        config: CartesianControllerConfig | None = None,
+        *,
+        checker: CollisionChecker | None = None,
+    ) -> None:
+        if checker is not None and not isinstance(checker, CollisionChecker):
+            raise TypeError(f"checker must be a CollisionChecker, got {type(checker).__name__}")
         if config is None:
             config = CartesianControllerConfig()
         if not isinstance(config, CartesianControllerConfig):
@@ -113,12 +131,35 @@ class CartesianStepper:
         self._J = np.zeros((6, n))
         self._pos = np.zeros(3)
         self._rot = np.eye(3)
+        self._checker = checker
+        self._clearance: ClearanceRows | None = None
         self.last_result: CartesianStepResult | None = None
 
     @classmethod
-    def from_arm(cls, arm: Arm, config: CartesianControllerConfig | None = None) -> Self:
+    def from_arm(
+        cls,
+        arm: Arm,
+        config: CartesianControllerConfig | None = None,
+        *,
+        checker: CollisionChecker | None = None,
+    ) -> Self:
         """Build a controller for ``arm`` (same as the constructor)."""
-        return cls(arm, config)
+        return cls(arm, config, checker=checker)
+
+    @property
+    def checker(self) -> CollisionChecker:
+        """The collision checker of the clearance constraints (built on first use)."""
+        if self._checker is None:
+            self._checker = CollisionChecker.for_arm(self.arm)
+        return self._checker
+
+    def _avoidance(self, option: AvoidanceOption) -> CollisionAvoidance | None:
+        return resolve_avoidance(option, self.config.collision_avoidance)
+
+    def _clearance_rows(self) -> ClearanceRows:
+        if self._clearance is None:
+            self._clearance = ClearanceRows(self.checker, self._data, self._dof_idx, self.dof)
+        return self._clearance
 
     @property
     def solver_name(self) -> str:
@@ -129,6 +170,8 @@ class CartesianStepper:
     def reset(self) -> None:
         """Re-sync to the measured state: drop the solver warm start and the last result."""
         self._solver.reset()
+        if self._clearance is not None:
+            self._clearance.reset()
         self.last_result = None
 
     # ------------------------------------------------------------------ kinematics
@@ -210,21 +253,147 @@ class CartesianStepper:
         return -box[1], box[0].copy()
 
     # ------------------------------------------------------------------ one step
-    def step(self, twist, dt: float, frame: str = "world", q=None) -> CartesianStepResult:
+    def step(
+        self,
+        twist,
+        dt: float,
+        frame: str = "world",
+        q=None,
+        *,
+        collision_avoidance: AvoidanceOption = None,
+    ) -> CartesianStepResult:
         """One control step toward ``twist`` [v; ω] over ``dt`` seconds, from ``q`` or live.
 
         ``frame="world"`` takes the twist in world axes, ``"hand"`` in the EE's own axes; the
-        linear part is the velocity of the EE point either way. Nothing is applied to the
-        robot; send ``result.q_next`` / ``result.qd`` to it yourself.
+        linear part is the velocity of the EE point either way. ``collision_avoidance``
+        (True, False, a :class:`CollisionAvoidance`, or None for the config's default)
+        adds clearance constraints for the geom pairs near each other. Nothing is applied
+        to the robot; send ``result.q_next`` / ``result.qd`` to it yourself.
         """
         v = check.twist(twist)
         dt = check.positive(dt, "dt")
         frame = check.choice(frame, "frame", FRAMES)
+        avoidance = self._avoidance(collision_avoidance)
         q = self._resolve_q(q)
         self._update_kinematics(q)
-        return self._solve(v, dt, frame, q)
+        return self._solve(v, dt, frame, q, avoidance)
 
-    def _solve(self, v: np.ndarray, dt: float, frame: str, q: np.ndarray) -> CartesianStepResult:
+    def _solve_qp(
+        self,
+        H: np.ndarray,
+        g: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        q: np.ndarray,
+        dt: float,
+        avoidance: CollisionAvoidance | None,
+    ) -> tuple[np.ndarray, str, bool]:
+        """(solution, status, a clearance row limits it): the box QP, or OSQP with the
+        clearance rows when avoidance is on and some pair is within the margin."""
+        if avoidance is None:
+            x, status = self._solver.solve(H, g, lower, upper)
+            return x, status, False
+        clearance = self._clearance_rows()
+        pairs = clearance.near(q, avoidance)
+        if len(pairs) == 0:
+            x, status = self._solver.solve(H, g, lower, upper)
+            return x, status, False
+        rows = clearance.rows(pairs, dt, avoidance)
+        solution = clearance.solve(H, g, lower, upper, rows, avoidance)
+        blocked = (solution.slack > _ROW_ACTIVE).any() or (solution.row_force > _ROW_ACTIVE).any()
+        return solution.x, solution.status, bool(blocked)
+
+    def _exact_step(
+        self,
+        x: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        q: np.ndarray,
+        dt: float,
+        q_signed: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(qd, q_next) from a solver's ``x``: clipped into the box, position limits exact."""
+        qd = np.minimum(np.maximum(x, lower), upper)
+        q_next = q + qd * dt
+        outside = self._sign * q_next > np.maximum(self._limits, q_signed)
+        if outside.any():  # rounding beat the ulp margin: hold those joints (exactly safe)
+            joints = outside.any(axis=0)
+            logger.debug("holding joints %s to keep q_next inside limits", np.flatnonzero(joints))
+            qd[joints] = 0.0
+            q_next = q + qd * dt
+        return qd, q_next
+
+    @staticmethod
+    def _limiting_factor(
+        qd: np.ndarray,
+        H: np.ndarray,
+        g: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        from_pos: np.ndarray,
+        blocked: bool,
+    ) -> str | None:
+        """What held the step back: a clearance row, a position limit, a velocity limit."""
+        if blocked:
+            return LIMIT_COLLISION
+        hit_upper = qd == upper
+        hit_lower = qd == lower
+        if not (hit_upper | hit_lower).any():
+            return None
+        # A bound binds when the objective's gradient pushes the joint through it.
+        grad = H @ qd + g
+        gtol = 1e-9 * float(np.abs(g).max())
+        bind_upper = hit_upper & (grad < -gtol)
+        bind_lower = hit_lower & (grad > gtol)
+        if (bind_upper & from_pos[0]).any() or (bind_lower & from_pos[1]).any():
+            return LIMIT_JOINT
+        if bind_upper.any() or bind_lower.any():
+            return LIMIT_VELOCITY
+        return None
+
+    def step_joints(
+        self,
+        qd,
+        dt: float,
+        q=None,
+        *,
+        collision_avoidance: AvoidanceOption = None,
+    ) -> CartesianStepResult:
+        """The joint velocity closest to ``qd`` inside the limits (and clearance rows).
+
+        The joint-space counterpart of :meth:`step`, for joint-space commands such as
+        teleop's pose input: minimises ``||x - qd||²`` under the same box and, with
+        ``collision_avoidance``, the same clearance constraints. ``twist_achieved`` is the
+        EE twist of the result (world frame), ``twist_error`` that of the shortfall, and
+        ``achieved_fraction`` the share of ``qd`` kept (``qd·x / |qd|²``).
+        """
+        want = check.vector(qd, "qd", self.dof)
+        dt = check.positive(dt, "dt")
+        avoidance = self._avoidance(collision_avoidance)
+        q = self._resolve_q(q)
+        self._update_kinematics(q)
+        H = np.eye(self.dof)
+        g = -want
+        box, from_pos, q_signed = self._bounds(q, dt)
+        lower, upper = -box[1], box[0]
+        x, status, blocked = self._solve_qp(H, g, lower, upper, q, dt, avoidance)
+        out, q_next = self._exact_step(x, lower, upper, q, dt, q_signed)
+        denom = float(want @ want)
+        fraction = float(want @ out) / denom if denom > 0.0 else 1.0
+        limiting = self._limiting_factor(out, H, g, lower, upper, from_pos, blocked)
+        achieved, error = self._J @ out, self._J @ (want - out)
+        result = CartesianStepResult(out, q_next, achieved, error, fraction, limiting, status)
+        self.last_result = result
+        return result
+
+    def _solve(
+        self,
+        v: np.ndarray,
+        dt: float,
+        frame: str,
+        q: np.ndarray,
+        avoidance: CollisionAvoidance | None = None,
+    ) -> CartesianStepResult:
         J, rot, w = self._J, self._rot, self._weights
         hand = frame == "hand"
         v_world = np.concatenate((rot @ v[:3], rot @ v[3:])) if hand else v
@@ -236,15 +405,8 @@ class CartesianStepper:
         box, from_pos, q_signed = self._bounds(q, dt)
         upper = box[0]
         lower = -box[1]
-        x, status = self._solver.solve(H, g, lower, upper)
-        qd = np.minimum(np.maximum(x, lower), upper)
-        q_next = q + qd * dt
-        outside = self._sign * q_next > np.maximum(self._limits, q_signed)
-        if outside.any():  # rounding beat the ulp margin: hold those joints (exactly safe)
-            joints = outside.any(axis=0)
-            logger.debug("holding joints %s to keep q_next inside limits", np.flatnonzero(joints))
-            qd[joints] = 0.0
-            q_next = q + qd * dt
+        x, status, blocked = self._solve_qp(H, g, lower, upper, q, dt, avoidance)
+        qd, q_next = self._exact_step(x, lower, upper, q, dt, q_signed)
 
         achieved_world = J @ qd
         denom = float(vw @ vw)
@@ -255,20 +417,7 @@ class CartesianStepper:
             error = np.concatenate((rot.T @ error_world[:3], rot.T @ error_world[3:]))
         else:
             achieved, error = achieved_world, error_world
-
-        limiting = None
-        hit_upper = qd == upper
-        hit_lower = qd == lower
-        if (hit_upper | hit_lower).any():
-            # A bound binds when the objective's gradient pushes the joint through it.
-            grad = H @ qd + g
-            gtol = 1e-9 * float(np.abs(g).max())
-            bind_upper = hit_upper & (grad < -gtol)
-            bind_lower = hit_lower & (grad > gtol)
-            if (bind_upper & from_pos[0]).any() or (bind_lower & from_pos[1]).any():
-                limiting = LIMIT_JOINT
-            elif bind_upper.any() or bind_lower.any():
-                limiting = LIMIT_VELOCITY
+        limiting = self._limiting_factor(qd, H, g, lower, upper, from_pos, blocked)
         result = CartesianStepResult(qd, q_next, achieved, error, fraction, limiting, status)
         self.last_result = result
         return result

@@ -25,6 +25,7 @@ FRAMES = ("world", "hand")
 
 LIMIT_JOINT = "joint_limit"
 LIMIT_VELOCITY = "velocity"
+LIMIT_COLLISION = "collision"
 
 #: A callback ``apply(q, qd)`` that sends one control period's command to the robot.
 Executor = Callable[[np.ndarray, np.ndarray], Any]
@@ -33,6 +34,87 @@ Executor = Callable[[np.ndarray, np.ndarray], Any]
 def steps_within(duration: float, dt: float) -> int:
     """Number of whole control periods that fit in ``duration`` (at least one)."""
     return max(1, math.floor(duration / dt + 1e-9))
+
+
+def _clearance_osqp() -> OsqpSettings:
+    return OsqpSettings(eps_abs=1e-6, eps_rel=1e-6, max_iter=400)
+
+
+@dataclass
+class CollisionAvoidance:
+    """Clearance constraints of the Cartesian QP: a velocity damper on each near geom pair.
+
+    Every pair closer than ``margin`` (of the collision checker's clearance pairs) gets
+    the row ``ḋ >= -gain (d - d_safe) / dt``: a step may close at most ``gain`` of the gap
+    above ``d_safe``; inside ``d_safe`` the pair must not get closer and is pushed back
+    out (at most at ``escape_speed``) as far as the other limits allow. See
+    ``docs/cartesian-control.md``.
+    """
+
+    #: Pairs closer than this (m) get a constraint row; beyond it they are ignored.
+    margin: float = 0.05
+    #: Clearance (m) the damper keeps between the two surfaces of a pair.
+    d_safe: float = 0.005
+    #: Fraction of the gap above d_safe one control period may close, in (0, 1].
+    gain: float = 0.2
+    #: Fastest push-out (m/s) of a pair found inside d_safe (e.g. a grasped object resting
+    #: on the table, or after a disturbance), so recovering clearance is gentle.
+    escape_speed: float = 0.02
+    #: Most constraint rows per step (the closest pairs win).
+    max_pairs: int = 12
+    #: Leave out the gripper's and held objects' pairs with the environment (for guarded
+    #: approaches that are meant to touch); the arm links still keep their clearance.
+    hand_contact: bool = False
+    #: Cost per m/s of a row's slack (a push-out that the other limits do not allow).
+    slack_penalty: float = 10.0
+    #: OSQP options of the constrained solve.
+    osqp: OsqpSettings = field(default_factory=_clearance_osqp)
+
+    def __post_init__(self) -> None:
+        for name in ("margin", "d_safe", "gain", "escape_speed", "slack_penalty"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise TypeError(f"{name} must be a number, got {type(value).__name__}")
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+        if not self.margin > 0:
+            raise ValueError(f"margin must be > 0 (m), got {self.margin!r}")
+        if not 0 <= self.d_safe < self.margin:
+            raise ValueError(f"d_safe must be in [0, margin), got {self.d_safe!r}")
+        if not 0 < self.gain <= 1:
+            raise ValueError(f"gain must be in (0, 1], got {self.gain!r}")
+        if not self.escape_speed >= 0:
+            raise ValueError(f"escape_speed must be >= 0 (m/s), got {self.escape_speed!r}")
+        if not self.slack_penalty > 0:
+            raise ValueError(f"slack_penalty must be > 0, got {self.slack_penalty!r}")
+        if isinstance(self.max_pairs, bool) or not isinstance(self.max_pairs, int):
+            raise TypeError(f"max_pairs must be an int, got {type(self.max_pairs).__name__}")
+        if self.max_pairs < 1:
+            raise ValueError(f"max_pairs must be >= 1, got {self.max_pairs}")
+        if not isinstance(self.osqp, OsqpSettings):
+            raise TypeError(f"osqp must be OsqpSettings, got {type(self.osqp).__name__}")
+
+
+#: What ``collision_avoidance=`` accepts: on/off, a configuration, or None (the default).
+AvoidanceOption = bool | CollisionAvoidance | None
+
+
+def resolve_avoidance(
+    option: AvoidanceOption, default: CollisionAvoidance | None
+) -> CollisionAvoidance | None:
+    """The configuration ``option`` asks for: None keeps ``default``, True means the
+    default's settings (or the stock ones), False turns avoidance off."""
+    if option is None:
+        return default
+    if isinstance(option, CollisionAvoidance):
+        return option
+    if option is True:
+        return default if default is not None else CollisionAvoidance()
+    if option is False:
+        return None
+    raise TypeError(
+        f"collision_avoidance must be a bool, a CollisionAvoidance or None, got {option!r}"
+    )
 
 
 @dataclass
@@ -64,6 +146,8 @@ class CartesianControllerConfig:
     stall_fraction: float = 0.01
     #: Consecutive no-progress steps after which move() and move_to() give up.
     stall_steps: int = 25
+    #: Clearance constraints used when a call does not say (None: off).
+    collision_avoidance: CollisionAvoidance | None = None
 
     def __post_init__(self) -> None:
         checks = (
@@ -85,6 +169,10 @@ class CartesianControllerConfig:
             raise ValueError(f"max_joint_step must be > 0 or None, got {self.max_joint_step!r}")
         if self.solver not in SOLVER_NAMES:
             raise ValueError(f"solver must be one of {SOLVER_NAMES}, got {self.solver!r}")
+        if self.collision_avoidance is not None and not isinstance(
+            self.collision_avoidance, CollisionAvoidance
+        ):
+            raise TypeError("collision_avoidance must be a CollisionAvoidance or None")
 
 
 class CartesianTermination(enum.StrEnum):

@@ -9,7 +9,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mj_manipulator.control.cartesian import FRAMES, CartesianController, steps_within
+from mj_manipulator.control.cartesian import (
+    FRAMES,
+    AvoidanceOption,
+    CartesianController,
+    CollisionAvoidance,
+    steps_within,
+)
 from mj_manipulator.control.servo.loop import MAX_LAG, SETTLE_STEPS, STALL_STEPS, _ServoLoop
 from mj_manipulator.control.servo.types import ForceThresholds, Outcome, OutcomeKind, SpeedProfile
 from mj_manipulator.core import validation as check
@@ -142,6 +148,7 @@ def ft_guarded_move(
     checker: Any | None = None,
     wrench_fn: Callable[[], Any] | None = None,
     controller: CartesianController | None = None,
+    collision_avoidance: AvoidanceOption = None,
 ) -> Outcome:
     """Move along ``twist`` until the wrist wrench crosses ``thresholds`` or ``max_distance``.
 
@@ -170,6 +177,7 @@ def ft_guarded_move(
         wrench_fn=wrench_fn,
         expect_contact=expect_contact,
         who="ft_guarded_move",
+        collision_avoidance=_guarded_avoidance(collision_avoidance, expect_contact),
     )
     if expect_contact:
         end = (OutcomeKind.NO_CONTACT, False, "no contact within max_distance")
@@ -191,6 +199,7 @@ def safe_retract(
     thresholds: ForceThresholds | None = None,
     wrench_fn: Callable[[], Any] | None = None,
     controller: CartesianController | None = None,
+    collision_avoidance: AvoidanceOption = True,
 ) -> Outcome:
     """Back away along ``twist`` for up to ``max_distance`` m; stop early and keep what it got.
 
@@ -198,7 +207,9 @@ def safe_retract(
     first colliding step (``COLLISION``; an arm that starts in contact may still back out,
     see :class:`CollisionGate`), at joint limits or singularities (``NO_PROGRESS``), on a
     wrench beyond ``thresholds`` (``FORCE_LIMIT``) or on ``TIMEOUT``; ``distance`` reports
-    how far it got and ``message`` says why it stopped.
+    how far it got and ``message`` says why it stopped. With ``collision_avoidance`` (on by
+    default) the clearance constraints stop it in front of an obstacle first
+    (``NO_PROGRESS``, "collision"); the ``checker`` gate remains as a second line.
     """
     v = check.twist(twist)
     max_distance = check.positive(max_distance, "max_distance")
@@ -213,9 +224,17 @@ def safe_retract(
         thresholds=thresholds,
         wrench_fn=wrench_fn,
         who="safe_retract with thresholds",
+        collision_avoidance=collision_avoidance,
     )
     end = (OutcomeKind.SUCCESS, True, "retracted the full distance")
     return _run_line(loop, v, frame, max_distance, timeout, end)
+
+
+def _guarded_avoidance(option: AvoidanceOption, expect_contact: bool) -> AvoidanceOption:
+    """ft_guarded_move's default: the hand may touch when contact is the goal."""
+    if option is None:
+        return CollisionAvoidance(hand_contact=True) if expect_contact else True
+    return option
 
 
 def _run_line(

@@ -15,7 +15,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mj_manipulator.control.cartesian import CartesianController, CartesianStepResult
+from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.control.cartesian import (
+    AvoidanceOption,
+    CartesianController,
+    CartesianStepResult,
+    CollisionAvoidance,
+)
 from mj_manipulator.control.servo.types import (
     ForceThresholds,
     Outcome,
@@ -119,6 +125,25 @@ def _resolve_wrench_fn(
     return fn
 
 
+def _avoidance_checker(arm: Arm, ctx: ExecutionContext, checker: Any | None) -> CollisionChecker:
+    """The checker whose pairs the clearance constraints keep apart: the given one when it
+    is a CollisionChecker, else a grasp-aware one for ``arm``."""
+    if isinstance(checker, CollisionChecker):
+        return checker
+    return CollisionChecker.for_arm(arm, ctx.grasp_manager or arm.grasp_manager)
+
+
+def _avoidance_option(option: AvoidanceOption) -> bool | CollisionAvoidance:
+    """The primitives' ``collision_avoidance``: None means on (their default)."""
+    if option is None:
+        return True
+    if not isinstance(option, (bool, CollisionAvoidance)):
+        raise TypeError(
+            f"collision_avoidance must be a bool or a CollisionAvoidance, got {option!r}"
+        )
+    return option
+
+
 class _ServoLoop:
     """Shared machinery: ownership, commanded reference, speed shaping, gated stepping."""
 
@@ -134,6 +159,7 @@ class _ServoLoop:
         wrench_fn: Callable[[], Any] | None = None,
         expect_contact: bool = False,
         who: str = "this primitive",
+        collision_avoidance: AvoidanceOption = True,
     ) -> None:
         if not isinstance(speed, SpeedProfile):
             raise TypeError(f"speed must be a SpeedProfile, got {type(speed).__name__}")
@@ -142,7 +168,11 @@ class _ServoLoop:
         self.arm, self.ctx, self.speed = arm, ctx, speed
         self.name = arm_name_in(ctx, arm)
         self.dt = float(ctx.control_dt)
-        self.controller = controller if controller is not None else CartesianController(arm)
+        self.avoidance = _avoidance_option(collision_avoidance)
+        if controller is None:
+            own = _avoidance_checker(arm, ctx, checker) if self.avoidance is not False else None
+            controller = CartesianController(arm, checker=own)
+        self.controller = controller
         self.controller.reset()
         self.gate = None if checker is None else CollisionGate(checker)
         self.q_cmd = arm.get_joint_positions()
@@ -208,7 +238,9 @@ class _ServoLoop:
         """QP step from the commanded reference; step the context unless the gate refuses."""
         self.lin_ramp.update(float(np.linalg.norm(twist[:3])), self.dt)
         self.ang_ramp.update(float(np.linalg.norm(twist[3:])), self.dt)
-        result = self.controller.step(twist, self.dt, q=self.q_cmd)
+        result = self.controller.step(
+            twist, self.dt, q=self.q_cmd, collision_avoidance=self.avoidance
+        )
         if self.gate is not None and not self.gate.admits(result.q_next):
             self.lin_ramp.reset()
             self.ang_ramp.reset()

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mj_manipulator.control.cartesian import CartesianController, steps_within
+from mj_manipulator.control.cartesian import AvoidanceOption, CartesianController, steps_within
 from mj_manipulator.control.servo.loop import MAX_LAG, SETTLE_STEPS, STALL_STEPS, _ServoLoop
 from mj_manipulator.control.servo.types import ForceThresholds, Outcome, OutcomeKind, SpeedProfile
 from mj_manipulator.core import validation as check
@@ -37,6 +37,7 @@ def servo_to_pose(
     wrench_fn: Callable[[], Any] | None = None,
     check_reachable: bool = True,
     controller: CartesianController | None = None,
+    collision_avoidance: AvoidanceOption = True,
 ) -> Outcome:
     """Servo the EE to ``target_pose`` (4x4, world) through ``ctx``; an Outcome says how it ended.
 
@@ -50,6 +51,9 @@ def servo_to_pose(
     ``checker`` no step enters a collision (``COLLISION``); with ``thresholds`` a wrench
     beyond them ends the motion (``FORCE_LIMIT``). With ``check_reachable`` and an IK
     solver, a target without any IK solution returns ``UNREACHABLE`` before moving.
+    ``collision_avoidance`` (on by default; False, or a ``CollisionAvoidance``) keeps the
+    QP's clearance constraints: a target behind an obstacle ends in ``NO_PROGRESS`` in
+    front of it, the last step limited by ``"collision"``.
     """
     T_goal = validate_pose(target_pose, "target_pose")
     speed = SpeedProfile() if speed is None else speed
@@ -66,6 +70,7 @@ def servo_to_pose(
         thresholds=thresholds,
         wrench_fn=wrench_fn,
         who="servo_to_pose with thresholds",
+        collision_avoidance=collision_avoidance,
     )
     gain = min(gain, 0.5 / loop.dt)
     solver = arm.ik_solver if check_reachable else None

@@ -6,7 +6,7 @@ import enum
 import math
 from dataclasses import dataclass, field
 
-from mj_manipulator.control.cartesian import CartesianControllerConfig
+from mj_manipulator.control.cartesian import CartesianControllerConfig, CollisionAvoidance
 
 
 class SafetyMode(enum.Enum):
@@ -54,6 +54,9 @@ class TeleopConfig:
     goal_tolerance: float = 1e-6
     #: Tuning of the Cartesian QP used for twist input.
     cartesian: CartesianControllerConfig = field(default_factory=CartesianControllerConfig)
+    #: Clearance constraints on every step (twist and pose input): the hand slides along
+    #: obstacles instead of entering them. None turns them off.
+    collision_avoidance: CollisionAvoidance | None = field(default_factory=CollisionAvoidance)
 
     def __post_init__(self) -> None:
         for name in (
@@ -77,5 +80,9 @@ class TeleopConfig:
             raise ValueError(
                 f"unreachable_fraction must be in [0, 1), got {self.unreachable_fraction!r}"
             )
+        if self.collision_avoidance is not None and not isinstance(
+            self.collision_avoidance, CollisionAvoidance
+        ):
+            raise TypeError("collision_avoidance must be a CollisionAvoidance or None")
         if not isinstance(self.safety_mode, SafetyMode):
             raise TypeError(f"safety_mode must be a SafetyMode, got {self.safety_mode!r}")

@@ -9,6 +9,10 @@ Two input paths feed one controller:
   :class:`~mj_manipulator.control.cartesian.CartesianController` turns the twist into joint
   velocities inside the joint limits. A twist not renewed within ``twist_timeout`` stops.
 
+Both paths keep the clearance constraints of ``TeleopConfig.collision_avoidance`` (on by
+default): pushed into the worktop or a tote wall, the hand stops short of it and slides
+along it; ``limiting_factor`` then reads ``"collision"``.
+
 ``step()`` runs one control period through the execution context (``ctx.step_cartesian``)
 and returns a :class:`TeleopState`. Input methods (:class:`TeleopInputs`) only store the
 latest request under a lock, so device callbacks may call them from any thread while one
@@ -25,7 +29,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mj_manipulator.control.cartesian import CartesianController
+from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.control.cartesian import CartesianController, CartesianStepResult
 from mj_manipulator.control.servo.loop import CollisionGate, arm_name_in
 from mj_manipulator.control.servo.types import SpeedRamp
 from mj_manipulator.control.teleop.config import SafetyMode, TeleopConfig, TeleopState
@@ -74,15 +79,18 @@ class TeleopController(TeleopInputs):
         self.config = config
         clock_fn = clock if clock is not None else (lambda: float(ctx.time))
         super().__init__(arm, arm_name_in(ctx, arm), clock_fn, config.safety_mode)
+        gm = ctx.grasp_manager or arm.grasp_manager
         if checker is None:
-            from mj_manipulator.collision.checker import CollisionChecker
-
-            gm = ctx.grasp_manager or arm.grasp_manager
             checker = CollisionChecker.for_arm(arm, gm)
         self.checker = checker
         self._gate = CollisionGate(checker)
         self._gate_ready = False
-        self._controller = CartesianController(arm, config.cartesian)
+        # The clearance constraints need a real CollisionChecker; a duck-typed safety
+        # checker only gates, and the constraints then use a grasp-aware default.
+        if not isinstance(checker, CollisionChecker):
+            checker = CollisionChecker.for_arm(arm, gm)
+        self._controller = CartesianController(arm, config.cartesian, checker=checker)
+        self._avoidance = config.collision_avoidance or False
         self._vmax = np.asarray(arm.config.kinematic_limits.velocity, dtype=float)
         self._step_lock = threading.Lock()  # one step at a time
         self._active = False
@@ -95,6 +103,7 @@ class TeleopController(TeleopInputs):
         self._shaper = TwistShaper(config)
         self._ref = DriftReference()  # integrated twist reference (drift correction)
         self._last_time: float | None = None
+        self._last_qp: CartesianStepResult | None = None
         self._state = TeleopState.IDLE
         gripper = arm.gripper
         if gripper is not None:
@@ -112,6 +121,12 @@ class TeleopController(TeleopInputs):
     def state(self) -> TeleopState:
         """State returned by the latest step()."""
         return self._state
+
+    @property
+    def limiting_factor(self) -> str | None:
+        """What held the latest QP step back: "collision", "joint_limit", "velocity" or None."""
+        last = self._last_qp
+        return None if last is None else last.limiting_factor
 
     @property
     def q_command(self) -> np.ndarray:
@@ -309,7 +324,14 @@ class TeleopController(TeleopInputs):
             self._ref.clear()
             return self._q_cmd, np.zeros_like(self._q_cmd), TeleopState.TRACKING
         correction = self._ref.correction(T_cmd)
-        result = self._controller.step(command + correction, dt, frame="world", q=self._q_cmd)
+        result = self._controller.step(
+            command + correction,
+            dt,
+            frame="world",
+            q=self._q_cmd,
+            collision_avoidance=self._avoidance,
+        )
+        self._last_qp = result
         qd, scale, _, _ = cap_cartesian_speed(
             self.arm, self._q_cmd, result.qd, dt, self._linear_cap, self._angular_cap
         )
@@ -361,9 +383,13 @@ class TeleopController(TeleopInputs):
         lin_cap, ang_cap = self._caps(dt)
         lin_cap = min(lin_cap, max(math.sqrt(2 * cfg.linear_accel * d_lin), 0.05 * lin_cap))
         ang_cap = min(ang_cap, max(math.sqrt(2 * cfg.angular_accel * d_ang), 0.05 * ang_cap))
-        qd, _, v, w = cap_cartesian_speed(
-            self.arm, self._q_cmd, delta * (s / dt), dt, lin_cap, ang_cap
-        )
+        qd = delta * (s / dt)
+        if self._avoidance:  # the nearest joint step that keeps the clearance
+            self._last_qp = self._controller.step_joints(
+                qd, dt, q=self._q_cmd, collision_avoidance=self._avoidance
+            )
+            qd = self._last_qp.qd
+        qd, _, v, w = cap_cartesian_speed(self.arm, self._q_cmd, qd, dt, lin_cap, ang_cap)
         self._lin_ramp.update(v, dt)
         self._ang_ramp.update(w, dt)
         self._shaper.command = self.arm.get_jacobian(self._q_cmd) @ qd  # for a twist handover

@@ -59,7 +59,7 @@ class CollisionAvoidance:
     gain: float = 0.2
     #: Fastest push-out (m/s) of a pair found inside d_safe (e.g. a grasped object resting
     #: on the table, or after a disturbance), so recovering clearance is gentle.
-    escape_speed: float = 0.02
+    escape_speed: float = 0.01
     #: Most constraint rows per step (the closest pairs win).
     max_pairs: int = 12
     #: Leave out the gripper's and held objects' pairs with the environment (for guarded

@@ -3,16 +3,18 @@
 :class:`ProximityQuery` answers, for one arm configuration, which of the checker's
 clearance pairs (:meth:`CollisionChecker.distance_pairs`: the arm, gripper and held objects
 against the environment, the robot against itself, held objects against the arm; the
-grasp-aware rules decide) are closer than a margin, and by how much. It runs in three
-stages, each cheaper than the next is precise:
+grasp-aware rules decide) are closer than a margin, and by how much:
 
-1. bounding spheres: ``|c1 - c2| - r1 - r2`` for every pair (a plane: the other geom's
-   centre height minus its radius), one vectorised pass;
-2. world-aligned bounding boxes, only for the pairs the spheres left under the margin;
-3. ``mujoco.mj_geomDistance`` with ``distmax = margin`` for the pairs still left, which
-   gives the signed distance and the witness points on both surfaces.
+1. broad phase (:mod:`~mj_manipulator.collision.proximity_bounds`): bounding spheres for
+   every pair (a plane: the other geom's sphere height above it), tightened by
+   world-aligned bounding boxes when many pairs are left. Its candidate list is computed
+   for ``margin + skin`` and reused while no point of any geom has moved more than
+   ``skin / 2`` since (then no pair outside it can have come within the margin);
+2. the candidates' sphere bounds at the current pose, against the margin;
+3. ``mujoco.mj_geomDistance`` with ``distmax = margin`` for the pairs still left, closest
+   bound first, which gives the signed distance and the witness points on both surfaces.
 
-Both bounds never exceed the true signed distance, so no pair within the margin is missed.
+Every bound is at most the true signed distance, so no pair within the margin is missed.
 """
 
 from __future__ import annotations
@@ -24,28 +26,19 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mj_manipulator.collision import proximity_bounds as bounds
 from mj_manipulator.collision.checker import CollisionChecker
-from mj_manipulator.collision.contact_kinds import ENVIRONMENT, GRIPPER, HELD
+from mj_manipulator.collision.proximity_bounds import PairTable
 from mj_manipulator.core import validation as check
 
 logger = logging.getLogger(__name__)
 
-_PLANE = int(mujoco.mjtGeom.mjGEOM_PLANE)
-#: Geom types whose bounding sphere and box (``geom_rbound``, ``geom_aabb``) are finite.
-_BOUNDED_TYPES = [
-    int(mujoco.mjtGeom.mjGEOM_SPHERE),
-    int(mujoco.mjtGeom.mjGEOM_CAPSULE),
-    int(mujoco.mjtGeom.mjGEOM_ELLIPSOID),
-    int(mujoco.mjtGeom.mjGEOM_CYLINDER),
-    int(mujoco.mjtGeom.mjGEOM_BOX),
-    int(mujoco.mjtGeom.mjGEOM_MESH),
-]
-#: Slack (m) subtracted from the bounds to absorb rounding.
-_SLACK = 1e-6
-#: The box stage runs when the spheres leave more candidates than this.
-_BOX_STAGE_MIN = 24
 #: Witness points closer than this (m) do not define a direction; see :class:`NearPairs`.
 _TINY = 1e-9
+#: Default extra reach (m) of the broad phase's reusable candidate list.
+DEFAULT_SKIN = 0.02
+#: Allowance (m) for the convex solver's tolerance when a measured distance is reused.
+_HISTORY_SLACK = 1e-5
 
 
 @dataclass(frozen=True)
@@ -78,100 +71,65 @@ def _empty_pairs() -> NearPairs:
     return NearPairs(ints, ints, floats, points, points, points, ints, ints, floats)
 
 
-class _PairTable:
-    """Per-pair constants of one set of distance pairs (rebuilt when the checker's changes)."""
-
-    def __init__(self, checker: CollisionChecker, pairs: tuple[np.ndarray, ...]) -> None:
-        model = checker.model
-        g1, g2, allowance = pairs
-        self.source = g1  # identity of the checker's cached arrays
-        self.g1, self.g2, self.allowance = g1, g2, allowance
-        types = model.geom_type
-        plane1, plane2 = types[g1] == _PLANE, types[g2] == _PLANE
-        bounded = np.isin(types, _BOUNDED_TYPES)
-        self.sphere_rows = np.flatnonzero(bounded[g1] & bounded[g2])
-        self.sphere_a, self.sphere_b = g1[self.sphere_rows], g2[self.sphere_rows]
-        self.sphere_ab = np.concatenate([self.sphere_a, self.sphere_b])
-        self.rsum = model.geom_rbound[self.sphere_a] + model.geom_rbound[self.sphere_b]
-        # A plane pair is written (plane, other) so the height is measured along the plane's z.
-        plane_rows = np.flatnonzero((plane1 & bounded[g2]) | (plane2 & bounded[g1]))
-        flip = plane2[plane_rows]
-        self.plane_rows = plane_rows
-        self.plane_geom = np.where(flip, g2[plane_rows], g1[plane_rows])
-        self.plane_other = np.where(flip, g1[plane_rows], g2[plane_rows])
-        self.plane_radius = model.geom_rbound[self.plane_other]
-        # Pairs of other types (height fields, SDFs) always go to the narrow phase.
-        self.unbounded_rows = np.setdiff1d(
-            np.arange(g1.size), np.concatenate([self.sphere_rows, plane_rows])
-        )
-        self.aabb_center = np.ascontiguousarray(model.geom_aabb[:, :3])
-        self.aabb_half = np.ascontiguousarray(model.geom_aabb[:, 3:])
-        carrier = checker.geom_carrier_bodies()
-        robot = np.zeros(model.nbody, dtype=bool)
-        robot[checker.robot_body_ids] = True
-        moved_by = np.where(robot[carrier], carrier, -1)
-        #: Per pair: geom1, geom2 and the bodies moving them (-1: not the arm).
-        self.ids = np.column_stack([g1, g2, moved_by[g1], moved_by[g2]]).astype(np.intp)
-        group = np.array([_GROUP_INDEX[checker.geom_group(int(g))] for g in range(model.ngeom)])
-        hand = (group == GRIPPER) | (group == HELD)
-        env = group == ENVIRONMENT
-        self.hand_environment = (hand[g1] & env[g2]) | (hand[g2] & env[g1])
-        self._margin: float | None = None
-        self.sphere_limit = np.zeros(0)
-
-    def sphere_limit_for(self, margin: float) -> np.ndarray:
-        """Per sphere row, ``(margin + r1 + r2)²``: centres closer than this are candidates."""
-        if margin != self._margin:
-            self.sphere_limit = (margin + self.rsum) ** 2
-            self._margin = margin
-        return self.sphere_limit
-
-
-_GROUP_INDEX = {"environment": ENVIRONMENT, "arm": 1, "gripper": GRIPPER, "held": HELD}
-
-
-def _box_gap(
-    data: mujoco.MjData, centre: np.ndarray, half: np.ndarray, a: np.ndarray, b: np.ndarray
-) -> np.ndarray:
-    """Distance bound of world-aligned boxes around geoms ``a[i]`` and ``b[i]``.
-
-    ``centre`` and ``half`` are every geom's local bounding box (``model.geom_aabb``).
-    Separated boxes give their Euclidean gap; overlapping ones bound the depth by the
-    smallest overlap (the contents can be pulled apart along that axis).
-    """
-    geoms = np.concatenate((a, b))
-    R = data.geom_xmat.take(geoms, axis=0).reshape(-1, 3, 3)
-    c = data.geom_xpos.take(geoms, axis=0) + (R * centre.take(geoms, axis=0)[:, None, :]).sum(2)
-    h = (np.abs(R) * half.take(geoms, axis=0)[:, None, :]).sum(axis=2)
-    k = a.size
-    gap = np.abs(c[:k] - c[k:]) - h[:k] - h[k:]
-    worst = gap.max(axis=1)
-    np.maximum(gap, 0.0, out=gap)
-    return np.where(worst > 0.0, np.sqrt(np.einsum("ij,ij->i", gap, gap)), worst)
-
-
 class ProximityQuery:
     """Near geom pairs of one arm (see the module docstring), on the checker's private data.
 
     One query object serves one control loop; like the checker it is not thread-safe.
+    ``skin`` (m) is how much farther than the margin the reusable broad-phase list
+    reaches (0: recompute it every call).
     """
 
-    def __init__(self, checker: CollisionChecker) -> None:
+    def __init__(self, checker: CollisionChecker, *, skin: float = DEFAULT_SKIN) -> None:
         if not isinstance(checker, CollisionChecker):
             raise TypeError(f"checker must be a CollisionChecker, got {type(checker).__name__}")
         self.checker = checker
         self.model = checker.model
-        self._table: _PairTable | None = None
+        self.skin = check.non_negative(skin, "skin")
+        self._table: PairTable | None = None
         self._fromto = np.zeros((16, 6))
+        # Broad-phase list: its margin, rows, and the travel bound since it was built.
+        self._list: tuple[float, np.ndarray] | None = None
+        self._travel = 0.0
+        # The previous call: geom poses, and a lower bound on every pair's distance then
+        # (the distance of the pairs it measured, -inf for the others).
+        self._last_pose: tuple[np.ndarray, np.ndarray] | None = None
+        self._last_distance = np.zeros(0)
+        self._measured = np.zeros(0, dtype=np.intp)
+        #: Broad-phase list builds and reuses so far.
+        self.builds = 0
+        self.reuses = 0
 
-    def _current_table(self) -> _PairTable:
+    def _current_table(self) -> PairTable:
         pairs = self.checker.distance_pairs()
         table = self._table
         if table is None or table.source is not pairs[0]:
-            table = _PairTable(self.checker, pairs)
+            table = PairTable(self.checker, pairs)
             self._table = table
+            self._list = None
+            self._last_pose = None
+            self._last_distance = np.full(table.g1.size, -np.inf)
+            self._measured = np.zeros(0, dtype=np.intp)
             logger.debug("proximity: %d candidate pairs", table.g1.size)
         return table
+
+    def _candidate_rows(
+        self, t: PairTable, data: mujoco.MjData, margin: float, step: float
+    ) -> np.ndarray:
+        """Rows that may be within ``margin``: the reusable list, rebuilt when stale.
+
+        ``step`` bounds how far any geom point moved since the previous call; the list
+        stays valid while the sum of those bounds since it was built is at most skin / 2.
+        """
+        self._travel += step
+        last = self._list
+        if last is not None and last[0] == margin and self._travel <= 0.5 * self.skin:
+            self.reuses += 1
+            return last[1]
+        rows, _ = bounds.candidates(t, data, margin + self.skin)
+        self._list = (margin, rows)
+        self._travel = 0.0
+        self.builds += 1
+        return rows
 
     def lower_bounds(self, data: mujoco.MjData) -> np.ndarray:
         """Per distance pair, a value <= its signed distance in ``data`` (posed, kinematics done).
@@ -181,45 +139,9 @@ class ProximityQuery:
         """
         t = self._current_table()
         lower = np.full(t.g1.size, -np.inf)
-        rows, bound = self._candidates(t, data, np.inf)
+        rows, bound = bounds.candidates(t, data, np.inf)
         lower[rows] = bound
         return lower
-
-    def _candidates(
-        self, t: _PairTable, data: mujoco.MjData, margin: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(rows, lower bounds) of the pairs whose bound is below ``margin``."""
-        pos = data.geom_xpos
-        parts_rows, parts_bound = [], []
-        n = t.sphere_a.size
-        if n:
-            centres = pos.take(t.sphere_ab, axis=0)
-            diff = centres[:n] - centres[n:]
-            square = np.einsum("ij,ij->i", diff, diff)
-            near = np.flatnonzero(square < t.sphere_limit_for(margin))
-            bound = np.sqrt(square.take(near)) - t.rsum.take(near)
-            if near.size > _BOX_STAGE_MIN:
-                box = _box_gap(
-                    data, t.aabb_center, t.aabb_half, t.sphere_a.take(near), t.sphere_b.take(near)
-                )
-                np.maximum(bound, box, out=bound)
-                keep = np.flatnonzero(bound < margin)
-                near, bound = near.take(keep), bound.take(keep)
-            parts_rows.append(t.sphere_rows.take(near))
-            parts_bound.append(bound)
-        if t.plane_rows.size:
-            normal = data.geom_xmat.take(t.plane_geom, axis=0)[:, 6:9]  # the planes' z axes
-            offset = pos.take(t.plane_other, axis=0) - pos.take(t.plane_geom, axis=0)
-            bound = np.einsum("ij,ij->i", offset, normal) - t.plane_radius
-            near = np.flatnonzero(bound < margin)
-            parts_rows.append(t.plane_rows.take(near))
-            parts_bound.append(bound.take(near))
-        if t.unbounded_rows.size:
-            parts_rows.append(t.unbounded_rows)
-            parts_bound.append(np.full(t.unbounded_rows.size, -np.inf))
-        if len(parts_rows) == 1:
-            return parts_rows[0], parts_bound[0] - _SLACK
-        return np.concatenate(parts_rows), np.concatenate(parts_bound) - _SLACK
 
     def near_pairs(
         self,
@@ -252,12 +174,24 @@ class ProximityQuery:
         t = self._current_table()
         if t.g1.size == 0:
             return _empty_pairs()
-        rows, lower = self._candidates(t, data, margin)
+        pos, rot = bounds.poses(t, data)
+        last = self._last_pose
+        shift = None if last is None else bounds.shifts(t, pos, rot, last)
+        self._last_pose = (pos, rot)
+        rows = self._candidate_rows(t, data, margin, np.inf if shift is None else shift.max())
         if hand_contact and rows.size:
-            keep = np.flatnonzero(~t.hand_environment.take(rows))
-            rows, lower = rows.take(keep), lower.take(keep)
-        if rows.size == 0:
+            rows = rows.take(np.flatnonzero(~t.hand_environment.take(rows)))
+        lower = bounds.row_bounds(t, data, rows) - bounds.SLACK
+        if shift is not None:  # a pair is at most as much closer as its two geoms moved
+            moved = shift.take(t.i1.take(rows)) + shift.take(t.i2.take(rows))
+            np.maximum(lower, self._last_distance.take(rows) - moved - _HISTORY_SLACK, out=lower)
+        # Forget the previous call's measurements; this call's are recorded below.
+        self._last_distance[self._measured] = -np.inf
+        self._measured = np.zeros(0, dtype=np.intp)
+        near = np.flatnonzero(lower < margin)
+        if near.size == 0:
             return _empty_pairs()
+        rows, lower = rows.take(near), lower.take(near)
         by_bound = np.argsort(lower, kind="stable")
         order = rows.take(by_bound)
         bound = lower.take(by_bound).tolist()
@@ -265,17 +199,21 @@ class ProximityQuery:
         segments = self._segments(order.size)
         model = self.model
         hits: list[tuple[float, int]] = []
+        measured: list[float] = []
         cutoff = margin
         for i, (a, b, _, _) in enumerate(ids):
             if bound[i] >= cutoff:
                 break
             dist = mujoco.mj_geomDistance(model, data, a, b, margin, segments[i])
+            measured.append(dist)  # distmax (= margin) when farther: still a lower bound
             if dist < margin:
                 hits.append((dist, i))
                 if max_pairs is not None and len(hits) >= max_pairs:
                     hits.sort()
                     del hits[max_pairs:]
                     cutoff = hits[-1][0]
+        self._measured = order[: len(measured)]
+        self._last_distance[self._measured] = measured
         if not hits:
             return _empty_pairs()
         hits.sort()
@@ -294,7 +232,7 @@ class ProximityQuery:
 
     def _assemble(
         self,
-        t: _PairTable,
+        t: PairTable,
         data: mujoco.MjData,
         rows: np.ndarray,
         distance: np.ndarray,

@@ -13,7 +13,7 @@ OSQP is set up once with a fixed sparsity pattern (dense upper triangle of ``H``
 the previous primal and dual solution. ``x = 0, s = s_max`` is feasible whenever
 ``b <= s_max`` (the caller builds rows that way), so the problem never becomes
 infeasible. Like :class:`~mj_manipulator.control.cartesian_qp.OsqpBoxQP` it meets the
-box only to OSQP's tolerance; callers clip into the box afterwards.
+box and the rows only to OSQP's tolerance; callers clip into the box afterwards.
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ class ClearanceSolution:
 
     x: np.ndarray
     slack: np.ndarray
-    #: Multiplier of each inequality row in use (> 0: the row pushes ``x``).
+    #: Multiplier of each inequality row in use (> 0: the row pushes ``x``; about 0, within
+    #: OSQP's tolerance, where it does not bind).
     row_force: np.ndarray
     status: str
 
@@ -81,7 +82,11 @@ class _OsqpCalls:
 
 
 class OsqpClearanceQP:
-    """OSQP with a fixed pattern for the box-plus-rows problem in the module docstring."""
+    """OSQP with a fixed pattern for the box-plus-rows problem in the module docstring.
+
+    With ``slack=False`` the rows are hard (``C x >= b``, no slack variables): a smaller
+    problem for steps where every ``b <= 0``, which ``x = 0`` always meets.
+    """
 
     name = "osqp"
 
@@ -91,6 +96,7 @@ class OsqpClearanceQP:
         max_rows: int,
         settings: OsqpSettings | None = None,
         *,
+        slack: bool = True,
         slack_linear: float = 10.0,
         slack_quadratic: float = 1.0,
     ) -> None:
@@ -101,38 +107,39 @@ class OsqpClearanceQP:
             raise ValueError(f"n and max_rows must be >= 1, got {n}, {max_rows}")
         if not (slack_linear >= 0 and slack_quadratic > 0):
             raise ValueError("slack_linear must be >= 0 and slack_quadratic > 0")
-        self.n, self.max_rows = n, max_rows
+        self.n, self.max_rows, self.slack = n, max_rows, bool(slack)
         self.settings = settings or OsqpSettings()
         m = max_rows
-        nv = n + m
+        ns = m if slack else 0
+        nv, nc = n + ns, n + m + ns
         # P: dense upper triangle of H, then the slack diagonal.
-        indptr, indices, self._rows, self._cols = upper_triangle_csc(n)
-        self._p_data = np.empty(len(self._rows) + m)
-        self._p_data[len(self._rows) :] = slack_quadratic
+        indptr, indices, rows, cols = upper_triangle_csc(n)
+        self._h_index = (rows * n + cols).astype(np.intp)
+        self._nh = rows.size
+        self._p_data = np.full(rows.size + ns, float(slack_quadratic))
         template = np.ones((n, n)) + n * np.eye(n)
-        p_data = np.concatenate([template[self._rows, self._cols], np.full(m, slack_quadratic)])
+        p_data = np.concatenate([template[rows, cols], np.full(ns, slack_quadratic)])
         p_indices = np.concatenate([indices, np.arange(n, nv)])
-        p_indptr = np.concatenate([indptr, indptr[-1] + np.arange(1, m + 1)])
+        p_indptr = np.concatenate([indptr, indptr[-1] + np.arange(1, ns + 1)])
         P = sp.csc_matrix((p_data, p_indices, p_indptr), shape=(nv, nv))
         # A: x columns hold [I row; C column]; s columns hold [row k of C x + s; bound row].
         x_rows = np.concatenate([[j, *range(n, n + m)] for j in range(n)])
-        s_rows = np.concatenate([[n + k, n + m + k] for k in range(m)])
+        s_rows = np.array([[n + k, n + m + k] for k in range(ns)], dtype=np.int64).ravel()
         a_indices = np.concatenate([x_rows, s_rows]).astype(np.int64)
         a_indptr = np.concatenate(
-            [np.arange(n + 1) * (1 + m), n * (1 + m) + 2 * np.arange(1, m + 1)]
+            [np.arange(n + 1) * (1 + m), n * (1 + m) + 2 * np.arange(1, ns + 1)]
         ).astype(np.int64)
         self._ax = np.ones(a_indices.size)
         # The x columns' entries as an (n, 1 + m) view: [identity entry, C column].
         self._ax_block = self._ax[: n * (1 + m)].reshape(n, 1 + m)
         self._rows_in_use = m
-        A = sp.csc_matrix((self._ax.copy(), a_indices, a_indptr), shape=(n + 2 * m, nv))
-        self._q = np.concatenate([np.zeros(n), np.full(m, float(slack_linear))])
-        self._l = np.zeros(n + 2 * m)
-        self._u = np.zeros(n + 2 * m)
+        A = sp.csc_matrix((self._ax.copy(), a_indices, a_indptr), shape=(nc, nv))
+        self._q = np.concatenate([np.zeros(n), np.full(ns, float(slack_linear))])
+        self._l = np.zeros(nc)
+        self._u = np.zeros(nc)
         self._l[n : n + m] = -_INF
         self._u[n : n + m] = _INF
         s = self.settings
-        self._snap = 10.0 * max(s.eps_abs, s.eps_rel)
         self._solver = osqp.OSQP()
         with quiet_stdout():
             self._solver.setup(
@@ -161,43 +168,44 @@ class OsqpClearanceQP:
         upper: np.ndarray,
         C: np.ndarray,
         b: np.ndarray,
-        s_max: np.ndarray,
+        s_max: np.ndarray | None = None,
     ) -> ClearanceSolution:
-        """Solve with the ``K = len(b)`` rows ``C x + s >= b``, ``0 <= s <= s_max``."""
+        """Solve with the ``K = len(b)`` rows ``C x + s >= b``, ``0 <= s <= s_max``.
+
+        Without slack variables ``s_max`` is ignored and the rows are ``C x >= b``.
+        """
         n, m = self.n, self.max_rows
         k = b.size
-        if k > m or C.shape != (k, n) or s_max.shape != (k,):
-            raise ValueError(f"need C ({k}, {n}) and s_max ({k},) with at most {m} rows")
+        if k > m or C.shape != (k, n):
+            raise ValueError(f"need C of shape ({k}, {n}) with at most {m} rows")
         q, lo, hi = self._q, self._l, self._u
         self._ax_block[:, 1 : 1 + k] = C.T
         lo[n : n + k] = b
-        hi[n + m : n + m + k] = s_max
+        if self.slack:
+            if s_max is None or s_max.shape != (k,):
+                raise ValueError(f"s_max must have shape ({k},)")
+            hi[n + m : n + m + k] = s_max
         if k < self._rows_in_use:  # rows left unused since the last solve: pad them
             self._ax_block[:, 1 + k :] = 0.0
             lo[n + k : n + m] = -_INF
-            hi[n + m + k :] = 0.0
+            if self.slack:
+                hi[n + m + k :] = 0.0
         self._rows_in_use = k
-        p = self._p_data
-        p[: len(self._rows)] = H[self._rows, self._cols]
+        self._p_data[: self._nh] = H.take(self._h_index)
         q[:n] = g
         lo[:n] = lower
         hi[:n] = upper
-        self._calls.update(p, self._ax, q, lo, hi)
+        self._calls.update(self._p_data, self._ax, q, lo, hi)
         z, y, status = self._calls.solve()
         status = status.replace(" ", "_")
-        if z.shape != (n + m,) or not np.isfinite(z).all():
+        if z.shape != q.shape or not (status.startswith("solved") or np.isfinite(z).all()):
             self.reset()
             return ClearanceSolution(np.zeros(n), np.zeros(k), np.zeros(k), STATUS_FAILED)
-        x = z[:n]
-        # ADMM stops within tolerance of an active bound; put such entries on the bound.
-        x = np.where(x >= upper - self._snap * (1.0 + np.abs(upper)), upper, x)
-        x = np.where(x <= lower + self._snap * (1.0 + np.abs(lower)), lower, x)
         # OSQP's multiplier is negative where a lower bound is active.
-        force = np.maximum(-y[n : n + k], 0.0)
-        slack = np.clip(z[n : n + k], 0.0, s_max)
-        return ClearanceSolution(x, slack, force, status)
+        force = -y[n : n + k]
+        slack = z[n : n + k] if self.slack else np.zeros(k)
+        return ClearanceSolution(z[:n], slack, force, status)
 
     def reset(self) -> None:
         """Warm start the next solve from zero primal and dual values."""
-        nv, nc = self.n + self.max_rows, self.n + 2 * self.max_rows
-        self._solver.warm_start(x=np.zeros(nv), y=np.zeros(nc))
+        self._solver.warm_start(x=np.zeros(self._q.size), y=np.zeros(self._l.size))

@@ -51,10 +51,13 @@ class ClearanceRows:
         self._data = data
         self._dof_index = dof_index
         self.dof = dof
-        self._solver: OsqpClearanceQP | None = None
+        self._solvers: dict[bool, OsqpClearanceQP] = {}
         self._solver_key: tuple[Any, ...] | None = None
         self._jac = np.zeros((0, 2, 3, self.model.nv))
+        #: The pairs of the latest step, and whether OSQP solved it (a row cut off the box
+        #: QP's solution).
         self.last_pairs: NearPairs | None = None
+        self.solved = False
 
     def near(self, q: np.ndarray, config: CollisionAvoidance) -> NearPairs:
         """Pairs within the margin at ``q`` (at most ``max_pairs``, closest first)."""
@@ -62,6 +65,7 @@ class ClearanceRows:
             q, config.margin, max_pairs=config.max_pairs, hand_contact=config.hand_contact
         )
         self.last_pairs = pairs
+        self.solved = False
         return pairs
 
     def rows(
@@ -85,23 +89,22 @@ class ClearanceRows:
         b = np.minimum((config.d_safe - pairs.distance) * (config.gain / dt), config.escape_speed)
         return C, b, np.maximum(b, 0.0)
 
-    def solver(self, config: CollisionAvoidance) -> OsqpClearanceQP:
-        """The OSQP instance for ``config`` (rebuilt when its size or settings change)."""
+    def solver(self, config: CollisionAvoidance, slack: bool) -> OsqpClearanceQP:
+        """The OSQP instance for ``config``, with or without slack variables (rebuilt when
+        its size or settings change)."""
         s = config.osqp
-        key = (
-            config.max_pairs,
-            config.slack_penalty,
-            s.eps_abs,
-            s.eps_rel,
-            s.max_iter,
-            s.adaptive_rho,
-        )
-        if self._solver is None or key != self._solver_key:
-            self._solver = OsqpClearanceQP(
-                self.dof, config.max_pairs, s, slack_linear=config.slack_penalty
-            )
+        key = (config.max_pairs, config.slack_penalty, s.eps_abs, s.eps_rel, s.max_iter)
+        key = (*key, s.adaptive_rho)
+        if key != self._solver_key:
+            self._solvers = {}
             self._solver_key = key
-        return self._solver
+        solver = self._solvers.get(slack)
+        if solver is None:
+            solver = OsqpClearanceQP(
+                self.dof, config.max_pairs, s, slack=slack, slack_linear=config.slack_penalty
+            )
+            self._solvers[slack] = solver
+        return solver
 
     def solve(
         self,
@@ -112,11 +115,14 @@ class ClearanceRows:
         rows: tuple[np.ndarray, np.ndarray, np.ndarray],
         config: CollisionAvoidance,
     ) -> ClearanceSolution:
-        """The QP with the box and the damper rows ``rows``."""
+        """The QP with the box and the damper rows ``rows``; the slack variables only
+        when some row asks for a push-out (``b > 0``)."""
         C, b, s_max = rows
-        return self.solver(config).solve(H, g, lower, upper, C, b, s_max)
+        self.solved = True
+        slack = bool((b > 0.0).any())
+        return self.solver(config, slack).solve(H, g, lower, upper, C, b, s_max)
 
     def reset(self) -> None:
-        """Drop the solver's warm start."""
-        if self._solver is not None:
-            self._solver.reset()
+        """Drop the solvers' warm starts."""
+        for solver in self._solvers.values():
+            solver.reset()

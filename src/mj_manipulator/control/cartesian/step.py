@@ -288,17 +288,24 @@ class CartesianStepper:
         dt: float,
         avoidance: CollisionAvoidance | None,
     ) -> tuple[np.ndarray, str, bool]:
-        """(solution, status, a clearance row limits it): the box QP, or OSQP with the
-        clearance rows when avoidance is on and some pair is within the margin."""
+        """(solution, status, a clearance row limits it).
+
+        The box QP always runs. With avoidance on, the pairs within the margin give
+        clearance rows; when the box solution already meets every row it is also the
+        optimum of the constrained problem (the rows only remove points), so it is kept
+        and OSQP runs only when a row cuts it off.
+        """
+        x, status = self._solver.solve(H, g, lower, upper)
         if avoidance is None:
-            x, status = self._solver.solve(H, g, lower, upper)
             return x, status, False
         clearance = self._clearance_rows()
         pairs = clearance.near(q, avoidance)
         if len(pairs) == 0:
-            x, status = self._solver.solve(H, g, lower, upper)
             return x, status, False
         rows = clearance.rows(pairs, dt, avoidance)
+        C, b, _ = rows
+        if (C @ np.minimum(np.maximum(x, lower), upper) >= b).all():
+            return x, status, False
         solution = clearance.solve(H, g, lower, upper, rows, avoidance)
         blocked = (solution.slack > _ROW_ACTIVE).any() or (solution.row_force > _ROW_ACTIVE).any()
         return solution.x, solution.status, bool(blocked)

@@ -40,7 +40,7 @@ def _clearance_osqp() -> OsqpSettings:
     return OsqpSettings(eps_abs=1e-6, eps_rel=1e-6, max_iter=400)
 
 
-@dataclass
+@dataclass(frozen=True)
 class CollisionAvoidance:
     """Clearance constraints of the Cartesian QP: a velocity damper on each near geom pair.
 
@@ -52,7 +52,7 @@ class CollisionAvoidance:
     """
 
     #: Pairs closer than this (m) get a constraint row; beyond it they are ignored.
-    margin: float = 0.05
+    margin: float = 0.03
     #: Clearance (m) the damper keeps between the two surfaces of a pair.
     d_safe: float = 0.005
     #: Fraction of the gap above d_safe one control period may close, in (0, 1].
@@ -61,7 +61,7 @@ class CollisionAvoidance:
     #: on the table, or after a disturbance), so recovering clearance is gentle.
     escape_speed: float = 0.01
     #: Most constraint rows per step (the closest pairs win).
-    max_pairs: int = 12
+    max_pairs: int = 8
     #: Leave out the gripper's and held objects' pairs with the environment (for guarded
     #: approaches that are meant to touch); the arm links still keep their clearance.
     hand_contact: bool = False
@@ -109,12 +109,15 @@ def resolve_avoidance(
     if isinstance(option, CollisionAvoidance):
         return option
     if option is True:
-        return default if default is not None else CollisionAvoidance()
+        return default if default is not None else _STOCK_AVOIDANCE
     if option is False:
         return None
     raise TypeError(
         f"collision_avoidance must be a bool, a CollisionAvoidance or None, got {option!r}"
     )
+
+
+_STOCK_AVOIDANCE = CollisionAvoidance()
 
 
 @dataclass

@@ -7,9 +7,11 @@ Random teleop twist sequences aimed at obstacles run through ``TeleopController`
 ``TeleopConfig``: clearance constraints on) in a kinematic SimContext over a worktop with
 the recycling demo's yellow tote and one can. The sequences are split evenly over five
 kinds: pushing into the worktop, into a tote wall (from inside or outside the tote), each
-with and without a held can, and driving the hand toward the arm's own links. Each
-sequence starts from a collision-free IK solution and plays three 0.4 s twist segments
-(0.05-0.10 m/s, up to 0.5 rad/s) whose linear part points into the obstacle.
+with and without a held can, and folding the arm onto its own links. The first four
+start from a collision-free IK solution and play three 0.4 s twist segments (0.05-0.10
+m/s, up to 0.5 rad/s) whose linear part points into the obstacle; the self kind starts
+1-3 cm from a self-collision and gives teleop, as pose input, the EE pose of a sampled
+configuration in which the robot touches itself (1.2 s). Only twist steps are timed.
 
 Printed per robot:
 
@@ -37,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm import tqdm
 
-from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.collision.checker import CollisionChecker, ContactKind
 from mj_manipulator.collision.proximity import ProximityQuery
 from mj_manipulator.control.cartesian import CartesianController
 from mj_manipulator.control.teleop import TeleopController
@@ -56,7 +58,7 @@ PARKED = (2.0, 2.0, 0.1)
 SCENE = {"objects": {"can": 1}, "fixtures": recycling.scene["fixtures"]}
 PENETRATION_LIMIT = 0.001
 #: Start samples tried per sequence before it is given up.
-START_TRIES = 30
+START_TRIES = 80
 
 
 @dataclass
@@ -68,6 +70,7 @@ class Stats:
     steps: int = 0
     penetrating_steps: int = 0
     deepest: float = 0.0
+    deepest_where: tuple = ()
     limit_breaks: int = 0
     tangential: list = field(default_factory=list)
     t_active: list = field(default_factory=list)
@@ -77,6 +80,8 @@ class Stats:
     t_solved: list = field(default_factory=list)
     t_plain_solved: list = field(default_factory=list)
     collision_limited: int = 0
+    limited_by_kind: dict = field(default_factory=dict)
+    self_limited: int = 0
 
 
 class TimedSteps:
@@ -161,6 +166,7 @@ class Scene:
         controller = self.teleop._controller
         self.timer = TimedSteps(controller, CartesianController(self.arm), stats)
         controller.step = self.timer  # type: ignore[method-assign]
+        self._folds: list[np.ndarray] | None = None
 
     # ------------------------------------------------------------------ starts
     def _start_q(self, T: np.ndarray, held: bool) -> np.ndarray | None:
@@ -197,10 +203,11 @@ class Scene:
 
     def _worktop(self, held: bool):
         rng = self.rng
-        lift = rng.uniform(0.10, 0.20) if held else rng.uniform(0.03, 0.12)
+        # the EE site 3-10 cm above the surface, or the can's bottom 1-4 cm above it
+        lift = rng.uniform(0.07, 0.10) if held else rng.uniform(0.03, 0.10)
         p = self.centre + np.array([rng.uniform(-0.12, 0.12), rng.uniform(-0.22, 0.05), 0.0])
         p[2] = self.top + lift + (self.can_offset if held else 0.0)
-        return make_pose(_top_down(rng), p), lambda: _random_twist(rng, [0, 0, -1.0], 1.2)
+        return make_pose(_top_down(rng), p), lambda: _random_twist(rng, [0, 0, -1.0], 0.9)
 
     def _tote(self, held: bool):
         rng = self.rng
@@ -223,17 +230,42 @@ class Scene:
         return make_pose(_top_down(rng, 0.2), p), lambda: _random_twist(rng, direction, 0.8)
 
     def _self(self):
-        rng = self.rng
+        """A start near a self-collision and a pose target inside it.
+
+        Targets are random configurations in which the robot touches itself (found once,
+        by sampling); the start is the point on the joint-space line from home to
+        the target where the arm is still 1-3 cm clear. Teleop then gets the target's EE
+        pose (pose input, as a gizmo drag would); its IK goal folds the arm into itself.
+        """
+        if self._folds is None:
+            self._folds = self._self_collisions()
+        if not self._folds:
+            return None, None
+        target = self._folds[int(self.rng.integers(len(self._folds)))]
         home = self.arm.config.home
-        span = self.upper - self.lower
-        q = np.clip(home + rng.uniform(-0.35, 0.35, home.size) * span, self.lower, self.upper)
-        elbow = self.model.jnt_bodyid[self.checker.joint_ids[3]]
+        for s in np.linspace(1.0, 0.3, 36):
+            q = home + (target - home) * s
+            self._place(q, False)
+            if self.checker.is_valid(q) and 0.01 < self._min_distance(q) < 0.03:
+                return q, self.arm.forward_kinematics(target)
+        return None, None
 
-        def twist() -> np.ndarray:
-            here = self.arm.get_ee_pose()[:3, 3]
-            return _random_twist(rng, self.data.xpos[elbow] - here, 0.6)
-
-        return q, twist
+    def _self_collisions(self, count: int = 30, samples: int = 30000) -> list[np.ndarray]:
+        """Random configurations in which the robot touches itself (preferably only itself:
+        the iiwa 14 reaches its own links only by folding the gripper onto link 1, next to
+        the base, so there any self-contact counts)."""
+        only, mixed = [], []
+        for _ in range(samples):
+            q = self.rng.uniform(self.lower, self.upper)
+            self._place(q, False)
+            kinds = {c.kind for c in self.checker.get_contacts(q, include_allowed=False)}
+            if ContactKind.SELF in kinds:
+                (only if kinds == {ContactKind.SELF} else mixed).append(q)
+                if len(only) >= count:
+                    break
+        found = only if len(only) >= 3 else only + mixed
+        self._place(self.arm.config.home, False)
+        return found
 
     # ------------------------------------------------------------------ runs
     def run(self, kind: str) -> bool:
@@ -241,10 +273,7 @@ class Scene:
         held = kind.endswith("held")
         for _ in range(START_TRIES):
             if kind == "self":
-                q, twist = self._self()
-                self._place(q, False)
-                if not (self.checker.is_valid(q) and self._min_distance(q) > 0.01):
-                    q = None
+                q, twist = self._self()  # here ``twist`` is a pose target
             else:
                 T, twist = self._worktop(held) if kind.startswith("worktop") else self._tote(held)
                 q = self._start_q(T, held)
@@ -268,10 +297,13 @@ class Scene:
         s, teleop, dt = self.stats, self.teleop, self.ctx.control_dt
         teleop.activate()
         for _ in range(SEGMENTS):
-            v = twist()
+            v = twist() if callable(twist) else None
             for _ in range(SEGMENT_STEPS):
                 self.timer.last = None
-                teleop.set_target_twist(v)
+                if v is None:
+                    teleop.set_target_pose(twist)
+                else:
+                    teleop.set_target_twist(v)
                 teleop.step()
                 q = teleop.q_command
                 s.steps += 1
@@ -279,12 +311,27 @@ class Scene:
                 pairs = self.probe.near_pairs(q, 0.02)
                 if len(pairs):
                     depth = -float(pairs.distance.min())
-                    s.deepest = max(s.deepest, depth)
+                    if depth > s.deepest:
+                        s.deepest = depth
+                        s.deepest_where = (kind, self._names(pairs, 0))
                     s.penetrating_steps += int(depth > PENETRATION_LIMIT)
                 if teleop.limiting_factor == "collision":
                     s.collision_limited += 1
+                    s.limited_by_kind[kind] = s.limited_by_kind.get(kind, 0) + 1
+                    rows = teleop._controller._clearance
+                    near = None if rows is None else rows.last_pairs
+                    if near is not None and len(near) and near.body1[0] >= 0 <= near.body2[0]:
+                        s.self_limited += 1  # the closest row is a robot-robot pair
                     if kind.startswith("worktop"):
                         self._tangential(q, dt)
+
+    def _names(self, pairs, k: int) -> str:
+        m = self.model
+        names = [
+            m.geom(int(g)).name or m.body(int(m.geom_bodyid[int(g)])).name
+            for g in (pairs.geom1[k], pairs.geom2[k])
+        ]
+        return " - ".join(names)
 
     def _tangential(self, q_after: np.ndarray, dt: float) -> None:
         """Achieved share of the twist's tangential part while held back by the worktop."""
@@ -336,9 +383,13 @@ def report(name: str, s: Stats) -> None:
         f"\n== {name}: {s.sequences} sequences ({s.skipped} start samples rejected), "
         f"{s.steps} steps"
     )
-    print(f"steps with penetration > 1 mm: {s.penetrating_steps}; deepest {s.deepest * 1e3:.3f} mm")
+    print(
+        f"steps with penetration > 1 mm: {s.penetrating_steps}; deepest {s.deepest * 1e3:.3f} mm "
+        f"{s.deepest_where}"
+    )
     print(f"joint-limit breaks: {s.limit_breaks}")
-    print(f"steps held back by a clearance row: {s.collision_limited}")
+    print(f"steps held back by a clearance row: {s.collision_limited} {s.limited_by_kind}")
+    print(f"  ... of them with a robot-robot pair closest: {s.self_limited}")
     if tang.size:
         print(
             f"tangential fraction sliding on the worktop: mean {tang.mean():.3f}, "
@@ -349,6 +400,12 @@ def report(name: str, s: Stats) -> None:
         f"step, pairs near (rows built): median {active:.1f} us vs plain box QP "
         f"{plain_active:.1f} us "
         f"(ratio {active / plain_active:.2f}, {len(s.t_active)} steps)"
+    )
+    every = _median_us(s.t_active + s.t_fallback)
+    plain_every = _median_us(s.t_plain_active + s.t_plain_fallback)
+    print(
+        f"step, every twist step with avoidance on: median {every:.1f} us vs plain "
+        f"{plain_every:.1f} us (ratio {every / plain_every:.2f})"
     )
     if s.t_solved:
         solved, plain_solved = _median_us(s.t_solved), _median_us(s.t_plain_solved)

@@ -110,8 +110,9 @@ class TimedSteps:
             self.plain.step(twist, dt, frame, q)
             t2 = clock()
             avoid, plain = t1 - t0, t2 - t1
-        rows = self.controller._clearance
-        active = rows is not None and rows.last_pairs is not None and len(rows.last_pairs) > 0
+        near = self.controller.near_pairs
+        active = near is not None and len(near) > 0
+        rows = self.controller._clearance  # did OSQP run (a row cut off the box solution)?
         s = self.stats
         (s.t_active if active else s.t_fallback).append(avoid)
         (s.t_plain_active if active else s.t_plain_fallback).append(plain)
@@ -318,8 +319,7 @@ class Scene:
                 if teleop.limiting_factor == "collision":
                     s.collision_limited += 1
                     s.limited_by_kind[kind] = s.limited_by_kind.get(kind, 0) + 1
-                    rows = teleop._controller._clearance
-                    near = None if rows is None else rows.last_pairs
+                    near = teleop._controller.near_pairs
                     if near is not None and len(near) and near.body1[0] >= 0 <= near.body2[0]:
                         s.self_limited += 1  # the closest row is a robot-robot pair
                     if kind.startswith("worktop"):
@@ -336,10 +336,9 @@ class Scene:
     def _tangential(self, q_after: np.ndarray, dt: float) -> None:
         """Achieved share of the twist's tangential part while held back by the worktop."""
         last = self.timer.last
-        rows = self.teleop._controller._clearance
-        if last is None or rows is None or rows.last_pairs is None:
+        pairs = self.teleop._controller.near_pairs
+        if last is None or pairs is None:
             return
-        pairs = rows.last_pairs
         on_top = (pairs.geom2 == self.worktop_geom) & (np.abs(pairs.normal[:, 2]) > 0.9)
         if not on_top.any():
             return

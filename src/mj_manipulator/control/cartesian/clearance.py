@@ -12,7 +12,7 @@ geom ``i`` (zero for the environment). Each step adds the row::
 Above ``d_safe`` (``b < 0``) the slack is pinned to zero: a hard constraint that ``qd = 0``
 always meets. Below it the row asks to move back out, and the slack (penalised in the
 objective) gives up only that push-out when the other limits make it impossible, never
-the rule "do not get closer". See ``docs/cartesian-control.md``, section 9.
+the rule "do not get closer". See ``docs/cartesian-control.md``, section 8.
 """
 
 from __future__ import annotations

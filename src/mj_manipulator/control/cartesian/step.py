@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from mj_manipulator.collision.checker import CollisionChecker
+from mj_manipulator.collision.proximity import NearPairs
 from mj_manipulator.control.cartesian.clearance import ClearanceRows
 from mj_manipulator.control.cartesian.types import (
     FRAMES,
@@ -152,6 +153,11 @@ class CartesianStepper:
         if self._checker is None:
             self._checker = CollisionChecker.for_arm(self.arm)
         return self._checker
+
+    @property
+    def near_pairs(self) -> NearPairs | None:
+        """The geom pairs within the margin at the latest step with collision avoidance."""
+        return None if self._clearance is None else self._clearance.last_pairs
 
     def _avoidance(self, option: AvoidanceOption) -> CollisionAvoidance | None:
         return resolve_avoidance(option, self.config.collision_avoidance)

@@ -17,8 +17,7 @@ from mj_manipulator.control.cartesian import (
     CartesianTermination,
     CollisionAvoidance,
 )
-from mj_manipulator.control.cartesian.clearance import ClearanceRows
-from mj_manipulator.control.cartesian.types import resolve_avoidance
+from mj_manipulator.control.cartesian.clearance import ClearanceRows, resolve_avoidance
 from mj_manipulator.core.transforms import make_pose
 
 SCENE = {"objects": {"can": 1}, "fixtures": {"yellow_tote": [[0.0, 0.45, 0.0]]}}

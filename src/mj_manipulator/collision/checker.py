@@ -50,7 +50,12 @@ from mj_manipulator.collision.contact_kinds import (
     threshold_table,
 )
 from mj_manipulator.collision.distance_pairs import collidable_moving_pairs
-from mj_manipulator.collision.geom_groups import geom_segments, robot_groups, with_held
+from mj_manipulator.collision.geom_groups import (
+    geom_carriers,
+    geom_segments,
+    robot_groups,
+    with_held,
+)
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.collision.held_objects import (
     HeldObject,
@@ -59,7 +64,6 @@ from mj_manipulator.collision.held_objects import (
     move_with_carriers,
 )
 from mj_manipulator.collision.pair_bounds import BoundRows, PairBounds
-from mj_manipulator.core.mujoco_model import subtree_mask
 
 if TYPE_CHECKING:  # pragma: no cover
     from mj_manipulator.core.protocols import ArmLike
@@ -384,10 +388,7 @@ class CollisionChecker:
     def geom_carrier_bodies(self) -> np.ndarray:
         """Per geom, the body whose motion moves it: its own, or a held object's carrier."""
         self._refresh_grasp_state()
-        carrier = self.model.geom_bodyid.astype(np.intp)
-        for h in self._held:
-            carrier[subtree_mask(self.model, h.body_id)[self.model.geom_bodyid]] = h.carrier_body_id
-        return carrier
+        return geom_carriers(self.model, [(h.body_id, h.carrier_body_id) for h in self._held])
 
     def geom_driving_joints(self) -> np.ndarray:
         """Per geom, the index into ``joint_names`` of the last arm joint moving it (-1: none)."""

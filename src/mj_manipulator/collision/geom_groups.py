@@ -98,3 +98,12 @@ def geom_segments(
         geoms = subtree_mask(model, body)[model.geom_bodyid]
         seg[geoms] = body_segment[carrier]
     return seg
+
+
+def geom_carriers(model: mujoco.MjModel, held: Iterable[tuple[int, int]]) -> np.ndarray:
+    """Per geom, the body whose motion moves it: its own body, or for a held object's
+    geoms the body carrying it. ``held`` lists (object body, carrier body) pairs."""
+    carrier = model.geom_bodyid.astype(np.intp)
+    for body, by in held:
+        carrier[subtree_mask(model, body)[model.geom_bodyid]] = by
+    return carrier

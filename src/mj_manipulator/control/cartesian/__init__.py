@@ -19,6 +19,7 @@ damper ``ḋ >= -gain (d - d_safe) / dt`` (solved with OSQP; the box QP when not
   ``move_until_contact`` and ``move_to``.
 """
 
+from mj_manipulator.control.cartesian.clearance import AvoidanceOption
 from mj_manipulator.control.cartesian.motions import CartesianController
 from mj_manipulator.control.cartesian.step import CartesianStepper
 from mj_manipulator.control.cartesian.types import (
@@ -26,7 +27,6 @@ from mj_manipulator.control.cartesian.types import (
     LIMIT_COLLISION,
     LIMIT_JOINT,
     LIMIT_VELOCITY,
-    AvoidanceOption,
     CartesianControllerConfig,
     CartesianMoveResult,
     CartesianStepResult,

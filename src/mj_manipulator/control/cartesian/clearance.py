@@ -30,6 +30,32 @@ from mj_manipulator.control.clearance_qp import ClearanceSolution, OsqpClearance
 
 logger = logging.getLogger(__name__)
 
+__all__ = ["AvoidanceOption", "ClearanceRows", "CollisionAvoidance", "resolve_avoidance"]
+
+
+#: What ``collision_avoidance=`` accepts: on/off, a configuration, or None (the default).
+AvoidanceOption = bool | CollisionAvoidance | None
+
+_STOCK_AVOIDANCE = CollisionAvoidance()
+
+
+def resolve_avoidance(
+    option: AvoidanceOption, default: CollisionAvoidance | None
+) -> CollisionAvoidance | None:
+    """The configuration ``option`` asks for: None keeps ``default``, True means the
+    default's settings (or the stock ones), False turns avoidance off."""
+    if option is None:
+        return default
+    if isinstance(option, CollisionAvoidance):
+        return option
+    if option is True:
+        return default if default is not None else _STOCK_AVOIDANCE
+    if option is False:
+        return None
+    raise TypeError(
+        f"collision_avoidance must be a bool, a CollisionAvoidance or None, got {option!r}"
+    )
+
 
 class ClearanceRows:
     """Near pairs of one controller's arm turned into damper rows, and their OSQP solver.

@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from mj_manipulator.control.cartesian.clearance import AvoidanceOption
 from mj_manipulator.control.cartesian.step import CartesianStepper
 from mj_manipulator.control.cartesian.types import (
     FRAMES,
-    AvoidanceOption,
     CartesianMoveResult,
     CartesianStepResult,
     CartesianTermination,
@@ -256,12 +256,12 @@ class CartesianController(CartesianStepper):
         ``NO_PROGRESS`` against it instead of a collision.
         """
         T_target = validate_pose(target_pose, "target_pose")
-        avoidance = self._avoidance(collision_avoidance)
         dt = check.positive(dt, "dt")
         speed = check.positive(speed, "speed")
         angular_speed = check.positive(angular_speed, "angular_speed")
         tolerance_pos = check.positive(tolerance_pos, "tolerance_pos")
         tolerance_rot = check.positive(tolerance_rot, "tolerance_rot")
+        avoidance = self._avoidance(collision_avoidance)
         timeout = check.positive(timeout, "timeout")
         gain = self.config.servo_gain if gain is None else check.positive(gain, "gain")
         gain = min(gain, 1.0 / dt)

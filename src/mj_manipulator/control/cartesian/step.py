@@ -22,17 +22,19 @@ import numpy as np
 
 from mj_manipulator.collision.checker import CollisionChecker
 from mj_manipulator.collision.proximity import NearPairs
-from mj_manipulator.control.cartesian.clearance import ClearanceRows
+from mj_manipulator.control.cartesian.clearance import (
+    AvoidanceOption,
+    ClearanceRows,
+    CollisionAvoidance,
+    resolve_avoidance,
+)
 from mj_manipulator.control.cartesian.types import (
     FRAMES,
     LIMIT_COLLISION,
     LIMIT_JOINT,
     LIMIT_VELOCITY,
-    AvoidanceOption,
     CartesianControllerConfig,
     CartesianStepResult,
-    CollisionAvoidance,
-    resolve_avoidance,
 )
 from mj_manipulator.control.cartesian_qp import make_box_qp_solver
 from mj_manipulator.core import validation as check

@@ -95,31 +95,6 @@ class CollisionAvoidance:
             raise TypeError(f"osqp must be OsqpSettings, got {type(self.osqp).__name__}")
 
 
-#: What ``collision_avoidance=`` accepts: on/off, a configuration, or None (the default).
-AvoidanceOption = bool | CollisionAvoidance | None
-
-
-def resolve_avoidance(
-    option: AvoidanceOption, default: CollisionAvoidance | None
-) -> CollisionAvoidance | None:
-    """The configuration ``option`` asks for: None keeps ``default``, True means the
-    default's settings (or the stock ones), False turns avoidance off."""
-    if option is None:
-        return default
-    if isinstance(option, CollisionAvoidance):
-        return option
-    if option is True:
-        return default if default is not None else _STOCK_AVOIDANCE
-    if option is False:
-        return None
-    raise TypeError(
-        f"collision_avoidance must be a bool, a CollisionAvoidance or None, got {option!r}"
-    )
-
-
-_STOCK_AVOIDANCE = CollisionAvoidance()
-
-
 @dataclass
 class CartesianControllerConfig:
     """Tuning of :class:`CartesianController`; the defaults suit 125-1000 Hz loops."""

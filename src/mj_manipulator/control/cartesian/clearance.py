@@ -119,8 +119,14 @@ class ClearanceRows:
         """The OSQP instance for ``config``, with or without slack variables (rebuilt when
         its size or settings change)."""
         s = config.osqp
-        key = (config.max_pairs, config.slack_penalty, s.eps_abs, s.eps_rel, s.max_iter)
-        key = (*key, s.adaptive_rho)
+        key = (
+            config.max_pairs,
+            config.slack_penalty,
+            s.eps_abs,
+            s.eps_rel,
+            s.max_iter,
+            s.adaptive_rho,
+        )
         if key != self._solver_key:
             self._solvers = {}
             self._solver_key = key

@@ -51,7 +51,8 @@ class CollisionAvoidance:
     ``docs/cartesian-control.md``.
     """
 
-    #: Pairs closer than this (m) get a constraint row; beyond it they are ignored.
+    #: Pairs closer than this (m) get a constraint row; beyond it they are ignored. It must
+    #: exceed d_safe plus the farthest any point moves in one step (3 cm: 3 m/s at 125 Hz).
     margin: float = 0.03
     #: Clearance (m) the damper keeps between the two surfaces of a pair.
     d_safe: float = 0.005

@@ -14,9 +14,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mj_manipulator.core import validation as check
 from mj_manipulator.core.free_joints import free_qpos_adr
 
 logger = logging.getLogger(__name__)
+
+#: Longest settling one call simulates (s).
+MAX_SETTLE_SECONDS = 3600.0
 
 #: The part of the state a reset restores: everything the integrator advances.
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
@@ -51,6 +55,8 @@ def set_state(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndarray) -> 
 
 def keyframe_id(model: mujoco.MjModel, name: str) -> int:
     """Id of the keyframe ``name``; a ValueError lists the keyframes when there is none."""
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a keyframe name (str), got {name!r}")
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, name)
     if key < 0:
         names = [model.key(i).name for i in range(model.nkey)]
@@ -147,6 +153,7 @@ class WorldResets:
 
     def settle(self, seconds: float, held: Callable[[], Iterable[str]]) -> None:
         """Settle free objects for ``seconds``; ``held()`` names the objects to keep in place."""
-        if seconds < 0:
-            raise ValueError(f"seconds must be >= 0, got {seconds}")
+        seconds = check.non_negative(seconds, "seconds")
+        if seconds > MAX_SETTLE_SECONDS:
+            raise ValueError(f"seconds must be <= {MAX_SETTLE_SECONDS}, got {seconds}")
         self._call(lambda: settle_free_objects(self.model, self.data, seconds, held()))

@@ -377,7 +377,7 @@ class CartesianStepper:
         ``achieved_fraction`` the share of ``qd`` kept (``qd·x / |qd|²``).
         """
         want = check.vector(qd, "qd", self.dof)
-        dt = check.positive(dt, "dt")
+        dt = control_period(dt)
         avoidance = self._avoidance(collision_avoidance)
         q = self._resolve_q(q)
         self._update_kinematics(q)

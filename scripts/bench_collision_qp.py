@@ -208,7 +208,8 @@ class Scene:
         lift = rng.uniform(0.07, 0.10) if held else rng.uniform(0.03, 0.10)
         p = self.centre + np.array([rng.uniform(-0.12, 0.12), rng.uniform(-0.22, 0.05), 0.0])
         p[2] = self.top + lift + (self.can_offset if held else 0.0)
-        return make_pose(_top_down(rng), p), lambda: _random_twist(rng, [0, 0, -1.0], 0.9)
+        down = np.array([0.0, 0.0, -1.0])
+        return make_pose(_top_down(rng), p), lambda: _random_twist(rng, down, 0.9)
 
     def _tote(self, held: bool):
         rng = self.rng
@@ -423,7 +424,7 @@ def report(name: str, s: Stats) -> None:
 
 def main() -> None:
     """Parse arguments and run the benchmark."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").strip().splitlines()[0])
     parser.add_argument("--sequences", type=int, default=1000)
     parser.add_argument("--robots", nargs="+", default=["franka", "iiwa14"])
     parser.add_argument("--seed", type=int, default=0)

@@ -3,6 +3,13 @@
     MENAGERIE_ROOT=/path/to/menagerie uv run python scripts/bench_collision_qp.py \
         [--sequences 1000] [--robots franka iiwa14] [--seed 0]
 
+On a busy machine the sequences can run in several processes and be merged: every
+sequence draws from its own generator (seeded by ``--seed`` and its index), so the
+shards together give the same numbers as one run (timings aside):
+
+    ... bench_collision_qp.py --robots franka --shard 0/4 --save franka-0.pkl   (1/4, ...)
+    ... bench_collision_qp.py --merge franka-*.pkl
+
 Random teleop twist sequences aimed at obstacles run through ``TeleopController`` (default
 ``TeleopConfig``: clearance constraints on) in a kinematic SimContext over a worktop with
 the recycling demo's yellow tote and one can. The sequences are split evenly over five
@@ -32,6 +39,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import pickle
 import sys
 import time
 from dataclasses import dataclass, field
@@ -82,6 +90,21 @@ class Stats:
     collision_limited: int = 0
     limited_by_kind: dict = field(default_factory=dict)
     self_limited: int = 0
+
+    def merge(self, other: Stats) -> None:
+        """Add ``other``'s counts and samples (another shard of the same robot)."""
+        for name, value in vars(other).items():
+            mine = getattr(self, name)
+            if name == "deepest":
+                if value > mine:
+                    self.deepest, self.deepest_where = value, other.deepest_where
+            elif name == "deepest_where":
+                continue
+            elif isinstance(mine, dict):
+                for key, count in value.items():
+                    mine[key] = mine.get(key, 0) + count
+            else:
+                setattr(self, name, mine + value)
 
 
 class TimedSteps:
@@ -145,8 +168,9 @@ def _random_twist(rng, direction: np.ndarray, spread: float) -> np.ndarray:
 class Scene:
     """The robot, its context and the sequence generators of one benchmark run."""
 
-    def __init__(self, robot, name: str, ctx, rng, stats: Stats) -> None:
-        self.robot, self.name, self.ctx, self.rng, self.stats = robot, name, ctx, rng, stats
+    def __init__(self, robot, name: str, ctx, seed: int, stats: Stats) -> None:
+        self.robot, self.name, self.ctx, self.seed, self.stats = robot, name, ctx, seed, stats
+        self.rng = np.random.default_rng(seed)
         self.arm = robot.arms[name]
         self.model, self.data = robot.env.model, robot.env.data
         self.gm = robot.grasp_manager
@@ -255,10 +279,11 @@ class Scene:
     def _self_collisions(self, count: int = 30, samples: int = 30000) -> list[np.ndarray]:
         """Random configurations in which the robot touches itself (preferably only itself:
         the iiwa 14 reaches its own links only by folding the gripper onto link 1, next to
-        the base, so there any self-contact counts)."""
+        the base, so there any self-contact counts). The same in every shard."""
         only, mixed = [], []
+        rng = np.random.default_rng([self.seed, len(KINDS)])
         for _ in range(samples):
-            q = self.rng.uniform(self.lower, self.upper)
+            q = rng.uniform(self.lower, self.upper)
             self._place(q, False)
             kinds = {c.kind for c in self.checker.get_contacts(q, include_allowed=False)}
             if ContactKind.SELF in kinds:
@@ -358,20 +383,28 @@ def _median_us(values) -> float:
     return float(np.median(values)) * 1e6 if len(values) else float("nan")
 
 
-def bench_robot(name: str, sequences: int, seed: int) -> Stats:
-    """Run ``sequences`` sequences on robot ``name``; returns what they measured."""
+def bench_robot(name: str, sequences: int, seed: int, shard: tuple[int, int] = (0, 1)) -> Stats:
+    """Run sequences ``shard[0]``, ``shard[0] + shard[1]``, ... below ``sequences`` on robot
+    ``name`` (every one by default); returns what they measured."""
     if name == "franka":
         from mj_manipulator.demos.franka_setup import build_franka_robot as build
     else:
         from mj_manipulator.demos.iiwa14_setup import build_iiwa14_robot as build
     robot = build(SCENE, seed=seed)
-    rng = np.random.default_rng(seed)
     stats = Stats()
     with robot.session(physics=False) as ctx:
-        scene = Scene(robot, name, ctx, rng, stats)
-        for i in tqdm(range(sequences), desc=name, **PROGRESS):
+        scene = Scene(robot, name, ctx, seed, stats)
+        for i in tqdm(range(shard[0], sequences, shard[1]), desc=name, **PROGRESS):
+            scene.rng = np.random.default_rng([seed, i])
             scene.run(KINDS[i % len(KINDS)])
     return stats
+
+
+def _shard(text: str) -> tuple[int, int]:
+    k, n = (int(part) for part in text.split("/"))
+    if not 0 <= k < n:
+        raise argparse.ArgumentTypeError(f"shard must be K/N with 0 <= K < N, got {text}")
+    return k, n
 
 
 def report(name: str, s: Stats) -> None:
@@ -428,12 +461,30 @@ def main() -> None:
     parser.add_argument("--sequences", type=int, default=1000)
     parser.add_argument("--robots", nargs="+", default=["franka", "iiwa14"])
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--shard", type=_shard, default=(0, 1), help="K/N: every Nth sequence")
+    parser.add_argument("--save", help="pickle the measurements (one robot) to this file")
+    parser.add_argument("--merge", nargs="+", help="report the merged pickles of shards")
     args = parser.parse_args()
+    if args.merge:
+        merged: dict[str, Stats] = {}
+        for path in args.merge:
+            with open(path, "rb") as f:
+                name, stats = pickle.load(f)
+            merged.setdefault(name, Stats()).merge(stats)
+        for name, stats in merged.items():
+            report(name, stats)
+        return
     if not os.environ.get("MENAGERIE_ROOT"):
         sys.exit("set MENAGERIE_ROOT to a mujoco_menagerie checkout")
+    if args.save and len(args.robots) != 1:
+        sys.exit("--save takes one robot")
     logging.basicConfig(level=logging.WARNING)
     for name in args.robots:
-        report(name, bench_robot(name, args.sequences, args.seed))
+        stats = bench_robot(name, args.sequences, args.seed, args.shard)
+        report(name, stats)
+        if args.save:
+            with open(args.save, "wb") as f:
+                pickle.dump((name, stats), f)
 
 
 if __name__ == "__main__":

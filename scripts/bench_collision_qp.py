@@ -186,7 +186,10 @@ class Scene:
         self.can_offset = finger + CAN_HALF_HEIGHT - 0.02
         self.tip_body = self.model.body(self.model.jnt_bodyid[self.checker.joint_ids[-1]]).name
         self.can = "can_0"
-        self.can_qpos = self.model.jnt_qposadr[self.model.body(self.can).jntadr[0]]
+        can = self.model.body(self.can)
+        self.can_qpos = self.model.jnt_qposadr[can.jntadr[0]]
+        # the can body's origin is at its bottom: where its centre is in the body frame
+        self.can_centre = self.model.geom_pos[can.geomadr[0]].copy()
         self.teleop = TeleopController(self.arm, ctx)
         controller = self.teleop._controller
         self.timer = TimedSteps(controller, CartesianController(self.arm), stats)
@@ -213,7 +216,8 @@ class Scene:
         a = self.can_qpos
         if held:
             T = self.arm.forward_kinematics(q)
-            self.data.qpos[a : a + 3] = T[:3, 3] + T[:3, 2] * self.can_offset
+            centre = T[:3, 3] + T[:3, 2] * self.can_offset
+            self.data.qpos[a : a + 3] = centre - self.can_centre
             self.data.qpos[a + 3 : a + 7] = [1.0, 0.0, 0.0, 0.0]
         else:
             self.data.qpos[a : a + 7] = [*PARKED, 1.0, 0.0, 0.0, 0.0]

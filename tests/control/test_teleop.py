@@ -200,9 +200,8 @@ def test_reject_stops_a_held_can_above_the_worktop_and_allow_flags_it(robot, phy
         can_id = robot.env.model.body(can).id
         bottom = lambda: robot.env.data.xpos[can_id][2]  # noqa: E731 - can origin is its base
         assert bottom() > worktop + 0.08
-        # The gate alone: without clearance constraints the can reaches the worktop.
         config = TeleopConfig(safety_mode=SafetyMode.REJECT, collision_avoidance=None)
-        teleop = TeleopController(arm, ctx, config=config)
+        teleop = TeleopController(arm, ctx, config=config)  # the gate alone, no clearance rows
         teleop.activate()
         _, states = _drive(teleop, arm, [0, 0, -0.1, 0, 0, 0], 220)
         assert states[-1] is TeleopState.TRACKING_COLLISION
@@ -228,10 +227,9 @@ def test_reject_stops_a_held_can_above_the_worktop_and_allow_flags_it(robot, phy
 def test_reject_lets_an_arm_back_out_of_a_collision(robot):
     arm = robot.arms["franka"]
     with robot.session(physics=False) as ctx:
-        # ALLOW without clearance constraints: drive the fingers into the worktop
         teleop = TeleopController(arm, ctx, config=TeleopConfig(collision_avoidance=None))
         teleop.activate()
-        _drive(teleop, arm, [0, 0, -0.1, 0, 0, 0], 600)
+        _drive(teleop, arm, [0, 0, -0.1, 0, 0, 0], 600)  # ALLOW, no rows: fingers into the worktop
         assert teleop.state is TeleopState.TRACKING_COLLISION
         teleop.safety_mode = SafetyMode.REJECT
         z = arm.get_ee_pose()[2, 3]

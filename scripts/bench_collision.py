@@ -4,7 +4,9 @@ Scenes: the bare Menagerie Panda scene, and the Panda with a table and cans rest
 (settled by physics, so environment-environment contacts exist at every check). For each,
 random joint configurations are split into collision-free and colliding sets; every set is
 timed call by call, alternating checker and raw MuJoCo on the same configuration, and
-summarised by medians, so load from other jobs hits both alike.
+summarised by medians, so load from other jobs hits both alike. Each set has two rows:
+``is_valid`` (the public query, which checks its argument) and ``is_valid_unchecked`` (the
+planner's inner path).
 
     MENAGERIE_ROOT=/path/to/menagerie uv run python scripts/bench_collision.py
 """
@@ -79,18 +81,34 @@ def time_per_call(fn, qs: np.ndarray, repeats: int) -> float:
 
 
 def interleaved(fn_a, fn_b, qs: np.ndarray, repeats: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-call µs of two functions called alternately on the same q (robust to load spikes)."""
+    """Per-call µs of two functions called back to back on the same q (robust to load spikes).
+
+    The order alternates from one configuration to the next (a-b, b-a, ...): the second call
+    on a configuration finds the model's collision data warm in the cache and runs up to
+    4 µs faster (measured), which would otherwise always favour the same side.
+    """
     clock = time.perf_counter_ns
     a, b = [], []
+    first = True
     for _ in range(repeats):
         for q in qs:
-            t0 = clock()
-            fn_a(q)
-            t1 = clock()
-            fn_b(q)
-            t2 = clock()
-            a.append(t1 - t0)
-            b.append(t2 - t1)
+            if first:
+                t0 = clock()
+                fn_a(q)
+                t1 = clock()
+                fn_b(q)
+                t2 = clock()
+                a.append(t1 - t0)
+                b.append(t2 - t1)
+            else:
+                t0 = clock()
+                fn_b(q)
+                t1 = clock()
+                fn_a(q)
+                t2 = clock()
+                b.append(t1 - t0)
+                a.append(t2 - t1)
+            first = not first
     return np.array(a) * 1e-3, np.array(b) * 1e-3
 
 
@@ -110,11 +128,13 @@ def bench_scene(name: str, model: mujoco.MjModel, rng, n: int, blocks: int) -> N
     print(f"\n{name}: ngeom={model.ngeom}, resting contacts at home={data.ncon}")
     print(f"{'set':<10}{'is_valid µs':>13}{'raw µs':>9}{'ratio':>8}{'p25 ratio':>11}{'ncon':>7}")
     for label, qs in (("free", free), ("colliding", hit)):
-        ours, theirs = interleaved(checker.is_valid, raw_check, qs, blocks)
         ncon = np.mean([(raw_check(q), raw.ncon)[1] for q in qs])
-        a, b = np.median(ours), np.median(theirs)
-        low = np.percentile(ours, 25) / np.percentile(theirs, 25)
-        print(f"{label:<10}{a:>13.1f}{b:>9.1f}{a / b:>8.2f}{low:>11.2f}{ncon:>7.1f}")
+        for check in (checker.is_valid, checker.is_valid_unchecked):
+            ours, theirs = interleaved(check, raw_check, qs, blocks)
+            a, b = np.median(ours), np.median(theirs)
+            low = np.percentile(ours, 25) / np.percentile(theirs, 25)
+            tag = label if check == checker.is_valid else "  unchecked"
+            print(f"{tag:<10}{a:>13.1f}{b:>9.1f}{a / b:>8.2f}{low:>11.2f}{ncon:>7.1f}")
     clear = []
     for q in free:
         start = time.perf_counter_ns()
@@ -262,7 +282,8 @@ def main() -> None:
     bench_scene("Panda scene", build_model(False), rng, args.configs, args.blocks)
     table_model = build_model(True)
     bench_scene("Panda + table + 5 cans", table_model, rng, args.configs, args.blocks)
-    bench_continuous(table_model, rng, args.segments)
+    if args.segments > 0:
+        bench_continuous(table_model, rng, args.segments)
     if args.compare > 0:
         compare_with_fcl_ccd(table_model, rng, args.compare)
 

@@ -52,7 +52,12 @@ from mj_manipulator.collision.contact_kinds import (
     threshold_table,
 )
 from mj_manipulator.collision.distance_pairs import collidable_moving_pairs
-from mj_manipulator.collision.geom_groups import geom_segments, robot_groups, with_held
+from mj_manipulator.collision.geom_groups import (
+    geom_carriers,
+    geom_segments,
+    robot_groups,
+    with_held,
+)
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.collision.held_objects import (
     HeldObject,
@@ -431,6 +436,11 @@ class CollisionChecker:
     def _segment_of_geoms(self) -> np.ndarray:
         held = [(h.body_id, h.carrier_body_id) for h in self._held]
         return geom_segments(self.model, self._body_segment, held)
+
+    def geom_carrier_bodies(self) -> np.ndarray:
+        """Per geom, the body whose motion moves it: its own, or a held object's carrier."""
+        self._refresh_grasp_state()
+        return geom_carriers(self.model, [(h.body_id, h.carrier_body_id) for h in self._held])
 
     def geom_driving_joints(self) -> np.ndarray:
         """Per geom, the index into ``joint_names`` of the last arm joint moving it (-1: none)."""

@@ -38,7 +38,7 @@ def test_bad_seeds_are_an_error(tmp_path, capsys):
     assert code == 2 and "seed" in capsys.readouterr().err
 
 
-def test_ctrl_c_stops_the_batch_and_keeps_what_finished(tmp_path, panda_dir):
+def test_ctrl_c_stops_the_batch_and_keeps_what_finished(tmp_path):
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "mj_manipulator", "batch", "--scenario", PAIR]
     argv += ["--run", "sort_all", "--seeds", "0:12", "--workers", "2", "--kinematic"]

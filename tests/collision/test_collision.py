@@ -20,7 +20,6 @@ from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.core.config import ArmConfig, KinematicLimits
 from mj_manipulator.model.arm import Arm
 from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.menagerie import menagerie_scene
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
 TABLE_TOP = 0.4
@@ -34,9 +33,9 @@ Q_HELD_HITS_ARM = np.array([0.842, 0.028, 0.18, -2.167, 0.457, -0.018, 0.965])
 
 
 @pytest.fixture(scope="module")
-def panda_model(panda_dir):
+def panda_model(panda):
     """Panda scene with a table, three free cans and a grasp site on the hand."""
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
+    spec = panda.spec()
     table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, TABLE_TOP / 2])
     table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
     for i, (x, y) in enumerate([(0.5, -0.15), (0.5, 0.15), (0.65, 0.0)]):
@@ -214,7 +213,9 @@ def test_held_can_hitting_the_arm_is_invalid(grasped):
     assert not checker.is_valid(Q_HELD_HITS_ARM)
     bad = checker.get_contacts(Q_HELD_HITS_ARM, include_allowed=False)
     assert kinds(bad) == {ContactKind.HELD_ARM}
-    assert {frozenset((c.body1, c.body2)) for c in bad} == {frozenset(("can_0", "link4"))}
+    # the can meets link4 on the Menagerie meshes; the built-in envelope of link5 reaches it first
+    assert all("can_0" in (c.body1, c.body2) for c in bad)
+    assert {b for c in bad for b in (c.body1, c.body2)} - {"can_0"} <= {"link4", "link5"}
 
 
 def test_object_held_by_another_arm_is_environment(grasped):
@@ -416,9 +417,10 @@ def test_clearance_matches_brute_force_and_is_valid(grasped):
 
 def test_clearance_shrinks_as_the_fingers_approach_the_table(env):
     checker = CollisionChecker(env.model, env.data, JOINTS)
-    # Below ~2 cm the fingertips (1 cm under the grasp site) are the closest pair; above,
-    # link5 ↔ link7 (about 2.2 cm apart at these wrist angles) limit the clearance.
-    heights = [0.43, 0.425, 0.42, 0.415, 0.412, 0.4105]
+    # Below ~1 cm the fingertips (1 cm under the grasp site) are the closest pair; above,
+    # link5 ↔ link7 limit the clearance (about 2.2 cm apart at these wrist angles on the
+    # Menagerie meshes, 1.1 cm on the built-in envelope fitted around them).
+    heights = [0.419, 0.417, 0.415, 0.413, 0.412, 0.4105]
     q = env.data.qpos[:7].copy()
     values = []
     for z in heights:

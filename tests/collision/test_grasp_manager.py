@@ -10,15 +10,14 @@ import pytest
 
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.menagerie import menagerie_scene
 
 CAN_RADIUS, CAN_HALF_HEIGHT = 0.03, 0.06
 
 
 @pytest.fixture(scope="module")
-def panda_model(panda_dir):
+def panda_model(panda):
     """Panda scene with a table, two free cans and a grasp site on the hand."""
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
+    spec = panda.spec()
     table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, 0.2])
     table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
     for i, y in enumerate((-0.15, 0.15)):
@@ -165,10 +164,10 @@ def test_registered_arms_are_the_only_holders(env):
         gm.register_arm("")
 
 
-def test_an_arm_built_with_a_grasp_manager_registers_itself(panda_dir):
+def test_an_arm_built_with_a_grasp_manager_registers_itself(builtin_panda):
     from conftest import build_franka_can_scene
 
-    env, arm = build_franka_can_scene(panda_dir)
+    env, arm = build_franka_can_scene(builtin_panda)
     gm = GraspManager(env.model, env.data)
     from mj_manipulator.model.arm import Arm
 

@@ -15,8 +15,8 @@ from mj_manipulator.planning.arm_planner import planning_context
 
 
 @pytest.fixture(scope="module")
-def lift_robot(panda_dir):
-    return build_franka_lift_robot("recycling", seed=3)
+def lift_robot(panda):
+    return build_franka_lift_robot("recycling", seed=3, model=panda.source)
 
 
 @pytest.fixture

@@ -29,6 +29,12 @@ def make_parser() -> argparse.ArgumentParser:
         description="Run a manipulation scenario on a bundled robot (headless or interactive).",
     )
     parser.add_argument("--robot", default="franka", help=f"one of: {', '.join(robot_names())}")
+    parser.add_argument(
+        "--model",
+        default="auto",
+        choices=["auto", "menagerie", "builtin"],
+        help="robot models: the MuJoCo Menagerie if available, else built-in (auto), or force one",
+    )
     parser.add_argument("--scenario", help="scenario name (see --list-scenarios) or a .py path")
     parser.add_argument("--list-scenarios", action="store_true", help="list scenarios and exit")
     parser.add_argument("--kinematic", action="store_true", help="kinematic mode (no physics)")
@@ -95,10 +101,14 @@ def run_scenario(
     seed: int | None = None,
     viewer: str = "none",
     progress: TextIO | None = None,
+    model: str | None = None,
     realtime: bool = False,
     web: Any | None = None,
 ) -> Any:
     """Build a robot, run one scenario function to the end and judge the result (RunReport).
+
+    ``model`` picks the robot models: ``"auto"``, ``"menagerie"`` or ``"builtin"`` (None:
+    the robot builder's default, ``"auto"`` for the bundled robots).
 
     With ``progress`` (a text stream) a line is printed there as each place finishes, e.g.
     ``placed can_2 in yellow_tote_0 (3/5, 5.2 s)`` (objects placed so far of the scene's
@@ -116,7 +126,7 @@ def run_scenario(
             f"functions: {', '.join(sorted(scenario.functions)) or '(none)'}"
         )
     t0 = time.perf_counter()
-    robot = build_robot(robot_name, scenario, seed=seed)
+    robot = build_robot(robot_name, scenario, seed=seed, model=model)
     printer = None
     if progress is not None:
         env = robot.env
@@ -190,6 +200,7 @@ def run_headless(args: argparse.Namespace) -> int:
             seed=args.seed,
             viewer=args.viewer,
             progress=sys.stdout,
+            model=args.model,
             realtime=args.realtime,
             web=_web_config(args) if args.viewer == "web" else None,
         )

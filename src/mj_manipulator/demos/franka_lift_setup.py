@@ -34,6 +34,7 @@ from mj_manipulator.arms.franka import (
 )
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.demos.franka_setup import (
+    FRANKA_MODEL,
     FRANKA_TIMESTEP,
     FRANKA_WORKTOP_CENTRE,
     FRANKA_WORKTOP_SIZE,
@@ -51,7 +52,7 @@ from mj_manipulator.model.linear_base import LinearBase
 from mj_manipulator.scenarios import ScenarioSpec
 from mj_manipulator.skills.base_height import BaseHeightChooser
 from mj_manipulator.world.environment import Environment
-from mj_manipulator.world.menagerie import menagerie_scene
+from mj_manipulator.world.model_source import model_spec
 from mj_manipulator.world.models.actuation import Servo, add_servos
 from mj_manipulator.world.models.parts import add_excludes
 from mj_manipulator.world.objects import get_object_type
@@ -174,9 +175,9 @@ class FrankaLiftRobot(TabletopRobot):
         return super().reset(None, seed=seed)
 
 
-def _franka_spec() -> mujoco.MjSpec:
-    """The Franka scene model with the hand fixes of the Franka setup."""
-    spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
+def _franka_spec(model: str) -> mujoco.MjSpec:
+    """The Franka scene model (from ``model``'s source) with the hand fixes of the Franka setup."""
+    spec = model_spec(FRANKA_MODEL, model)
     add_franka_ee_site(spec)
     add_franka_finger_exclude(spec)
     add_franka_pad_friction(spec)
@@ -185,11 +186,17 @@ def _franka_spec() -> mujoco.MjSpec:
     return spec
 
 
-def build_franka_lift_robot(scenario: Any = None, *, seed: int | None = None) -> FrankaLiftRobot:
-    """Build the Franka-on-a-lift robot; pools are sized for ``scenario`` (name, path or spec)."""
+def build_franka_lift_robot(
+    scenario: Any = None, *, seed: int | None = None, model: str = "auto"
+) -> FrankaLiftRobot:
+    """Build the Franka-on-a-lift robot; pools are sized for ``scenario`` (name, path or spec).
+
+    ``model`` is ``"auto"`` (the Menagerie when available, else built-in), ``"menagerie"``
+    or ``"builtin"``, as for the Franka setup.
+    """
     # 1. The Franka model with a lift under its base; gravity compensation on the whole
     #    moving subtree (lift included) so the servos only carry dynamics.
-    spec = _franka_spec()
+    spec = _franka_spec(model)
     add_lift(spec)
     add_franka_gravcomp(spec)
     # 2. The worktop of the Franka setup and the shelf beside it.

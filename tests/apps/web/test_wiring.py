@@ -15,7 +15,7 @@ def run_cli(*argv, stdin=None, timeout=240):
     )
 
 
-def test_a_headless_run_can_be_watched(panda_dir):
+def test_a_headless_run_can_be_watched():
     proc = run_cli(
         *("--scenario", "recycling", "--run", "sort_one", "--kinematic", "--seed", "1"),
         *("--viewer", "web", "--port", "0"),
@@ -34,7 +34,7 @@ exit()
 """
 
 
-def test_the_console_starts_the_viewer(panda_dir, tmp_path):
+def test_the_console_starts_the_viewer(tmp_path):
     proc = run_cli(
         *("--scenario", "recycling", "--kinematic", "--viewer", "web", "--port", "0"),
         *("--record-dir", str(tmp_path)),
@@ -57,7 +57,7 @@ def count_cans(robot):
 '''
 
 
-def test_switching_scenarios_swaps_the_task_buttons(panda_dir, tmp_path, monkeypatch):
+def test_switching_scenarios_swaps_the_task_buttons(tmp_path, monkeypatch):
     from mj_manipulator.apps.scenario_picker import ScenarioPicker
     from mj_manipulator.apps.web import WebViewer, WebViewerConfig
     from mj_manipulator.demos.franka_setup import build_franka_robot
@@ -66,7 +66,7 @@ def test_switching_scenarios_swaps_the_task_buttons(panda_dir, tmp_path, monkeyp
     (tmp_path / "two_cans.py").write_text(TWO_CANS)
     monkeypatch.setenv("MJ_MANIPULATOR_SCENARIO_PATH", str(tmp_path))
     recycling = load_scenario("recycling")
-    robot = build_franka_robot(recycling, seed=0)
+    robot = build_franka_robot(recycling, seed=0, model="builtin")
     with (
         robot.session(physics=False) as ctx,
         WebViewer(ctx, robot=robot, config=WebViewerConfig(port=0)) as viewer,

@@ -10,6 +10,7 @@ checks, the retimer and a teleop controller, all on one shared robot for speed.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 
@@ -24,6 +25,7 @@ from mj_manipulator.control.teleop import TeleopController
 from mj_manipulator.core.config import KinematicLimits
 from mj_manipulator.core.results import ExecutionResult, ExecutionStatus
 from mj_manipulator.execution.sim_context import SimContext
+from mj_manipulator.trajectory.retiming_settings import RetimingError
 from mj_manipulator.trajectory.trajectory import Trajectory, retime_path
 
 FUZZ = settings(
@@ -308,13 +310,16 @@ def test_trajectory_and_retiming_entry_points(
 
     _call(build, "timestamps", "positions", "velocities", "accelerations")
     limits = KinematicLimits(np.full(DOF, 1.0), np.full(DOF, 4.0))
-    _call(
-        lambda: retime_path(path, limits, control_dt=control_dt, max_deviation=deviation),
-        "path",
-        "control_dt",
-        "max_deviation",
-    )
-    _call(lambda: rig["arm"].retime(path, control_dt=control_dt), "path", "control_dt")
+    # A RetimingError is retiming's own clean failure (for example a path that fails is_valid).
+    with contextlib.suppress(RetimingError):
+        _call(
+            lambda: retime_path(path, limits, control_dt=control_dt, max_deviation=deviation),
+            "path",
+            "control_dt",
+            "max_deviation",
+        )
+    with contextlib.suppress(RetimingError):
+        _call(lambda: rig["arm"].retime(path, control_dt=control_dt), "path", "control_dt")
 
 
 # ---------------------------------------------------------------------------- teleop

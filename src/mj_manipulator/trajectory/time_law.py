@@ -102,8 +102,13 @@ def _section_gridpoints(
             else:
                 points.append(s0)
         points.extend(s0 + length * np.arange(1, stages) / stages)
-    points.append(geometry.section_end(section))
-    return np.asarray(points, dtype=float)
+    start, end = float(points[0]), float(geometry.section_end(section))
+    inner = np.asarray(points[1:], dtype=float)
+    inner = inner[(inner > start) & (inner < end)]
+    # Pieces far shorter than a float's spacing at their arc length give repeated points;
+    # TOPP-RA needs a strictly increasing grid.
+    previous = np.maximum.accumulate(np.concatenate(([start], inner)))[:-1]
+    return np.concatenate(([start], inner[inner > previous], [end]))
 
 
 def _stages_from_velocities(
@@ -154,8 +159,11 @@ def _time_blended_section(
         toppra.constraint.JointVelocityConstraint(vel),
         toppra.constraint.JointAccelerationConstraint(acc),
     ]
-    algo = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
-    sd = algo.compute_parameterization(0.0, 0.0)[1]
+    try:
+        algo = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
+        sd = algo.compute_parameterization(0.0, 0.0)[1]
+    except ValueError as exc:  # a degenerate section TOPP-RA cannot take
+        raise RetimingError(f"TOPP-RA refused section {section}: {exc}") from exc
     if sd is None or not np.all(np.isfinite(sd)):
         code = algo.problem_data.return_code
         raise RetimingError(f"TOPP-RA could not parameterize section {section}: {code}")

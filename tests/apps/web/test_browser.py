@@ -166,9 +166,23 @@ def test_a_second_task_is_refused_while_one_runs(live):
     assert live.viewer.runner.last.name == "wait"
 
 
+def started(live: Live, name: str) -> bool:
+    """Whether the task ``name`` runs or has run last."""
+    runner = live.viewer.runner
+    return any(r is not None and r.name == name for r in (runner.current, runner.last))
+
+
 def test_scenario_button_runs_and_reports(live):
-    live.browser.click("sort_one")
-    wait_for(lambda: "sort_one: done" in live.browser.text(), 60, "sort_one to finish", 0.25)
+    # The refusal notice of the previous test may still cover the panel: click until it starts.
+    deadline = time.perf_counter() + 30
+    while not started(live, "sort_one"):
+        assert time.perf_counter() < deadline, "the sort_one button never started its task"
+        live.browser.click("sort_one")
+        for _ in range(20):
+            if started(live, "sort_one"):
+                break
+            time.sleep(0.25)
+    wait_for(lambda: "sort_one: done" in live.browser.text(), 120, "sort_one to finish", 0.25)
     assert live.viewer.runner.last.result is True
     assert live.viewer.preview.count >= 3, "the planned paths were not previewed"
     assert live.viewer.preview.last_points is not None

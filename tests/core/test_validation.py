@@ -38,6 +38,18 @@ def test_real_array_shapes():
         check.vector(np.array([1j]), "q")
 
 
+def test_complex_elements_are_refused_without_a_cast_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a ComplexWarning would mean a silent cast
+        with pytest.raises(TypeError, match="q must be real"):
+            check.real_array(np.array([1.0, np.complex128(2 + 1j)], dtype=object), "q")
+        with pytest.raises(TypeError, match="q must be a numeric array"):
+            check.real_array([np.array([1 + 1j]), 2.0], "q")
+        assert check.real_array(np.array([1, 2], dtype=object), "q").dtype == np.float64
+
+
 def test_positive_vector():
     np.testing.assert_array_equal(check.positive_vector([0.1, 0.2], "half", 2), [0.1, 0.2])
     with pytest.raises(ValueError, match=r"half must hold numbers > 0, got \[0.1, 0.0\]"):

@@ -126,7 +126,13 @@ def real_array(
         if is_complex(value, name):
             raise TypeError(f"{name} must be real, got a complex array")
         try:
-            arr = np.asarray(value, dtype=float)
+            raw = np.asarray(value)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"{name} must be a numeric array: {exc}") from exc
+        if raw.dtype == object and any(np.iscomplexobj(item) for item in raw.flat):
+            raise TypeError(f"{name} must be real, got a complex element")
+        try:
+            arr = raw.astype(float, copy=False)
         except (TypeError, ValueError) as exc:
             raise TypeError(f"{name} must be a numeric array: {exc}") from exc
     if (

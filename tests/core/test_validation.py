@@ -68,3 +68,9 @@ def test_scalars():
         check.positive("1", "x")
     with pytest.raises(ValueError, match="x must be finite"):
         check.non_negative(float("inf"), "x")
+
+
+def test_twists_are_bounded_so_they_can_be_squared():
+    assert check.twist([0.1, 0, 0, 0, 0, 1e6]).shape == (6,)
+    with pytest.raises(ValueError, match="twist has a component of magnitude 1e\\+200"):
+        check.twist([1e200, 0, 0, 0, 0, 0])

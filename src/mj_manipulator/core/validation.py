@@ -165,11 +165,22 @@ def positive_vector(value: Any, name: str, size: int | None = None) -> np.ndarra
     return arr
 
 
+#: Largest twist component accepted (m/s, rad/s): far past any arm, still safe to square.
+MAX_TWIST_COMPONENT = 1e6
+
+
 def twist(value: Any, name: str = "twist") -> np.ndarray:
-    """``value`` as a finite 6-vector ordered linear then angular."""
+    """``value`` as a finite 6-vector ordered linear then angular, each |component| <= 1e6."""
     if value is None or isinstance(value, (str, bytes)):
         raise TypeError(f"{name} must be an array of 6 numbers {TWIST_LAYOUT}, got {_kind(value)}")
     try:
-        return real_array(value, name, shape=(6,))
+        v = real_array(value, name, shape=(6,))
     except ValueError as exc:
         raise ValueError(f"{exc} (layout {TWIST_LAYOUT})") from None
+    largest = float(np.max(np.abs(v)))
+    if largest > MAX_TWIST_COMPONENT:
+        raise ValueError(
+            f"{name} has a component of magnitude {largest:.3g}; "
+            f"at most {MAX_TWIST_COMPONENT:g} (m/s, rad/s) is accepted"
+        )
+    return v

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_available
 from mj_manipulator.world.model_source import model_spec
 from mj_manipulator.world.models import builtin_model_names
@@ -54,6 +55,42 @@ class RobotModel:
 @functools.cache
 def _compiled(name: str, source: str, entry: str | None) -> mujoco.MjModel:
     return model_spec(name, source, entry=entry).compile()
+
+
+#: Table-top height of the Panda tabletop test scene (m), and its cans' size (m).
+TABLE_TOP = 0.4
+CAN_RADIUS, CAN_HALF_HEIGHT = 0.03, 0.06
+
+
+def panda_tabletop(spec: mujoco.MjSpec, cans: dict[str, tuple[float, float]]) -> mujoco.MjModel:
+    """Compile a Panda ``spec`` on a table with free cans at ``cans`` (name -> x, y).
+
+    The table top is at ``TABLE_TOP`` in front of the arm; each can (0.3 kg, geom
+    ``<name>_geom``, joint ``<name>_joint``) stands on it. The hand gets ``grasp_site``
+    between the fingertips, and the two fingers are excluded from touching each other.
+    """
+    table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, TABLE_TOP / 2])
+    table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
+    for name, (x, y) in cans.items():
+        can = spec.worldbody.add_body(name=name, pos=[x, y, TABLE_TOP + CAN_HALF_HEIGHT])
+        can.add_freejoint(name=f"{name}_joint")
+        can.add_geom(
+            name=f"{name}_geom",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[CAN_RADIUS, CAN_HALF_HEIGHT, 0.0],
+            mass=0.3,
+        )
+    spec.body("hand").add_site(name="grasp_site", pos=[0.0, 0.0, 0.1034])
+    spec.add_exclude(bodyname1="left_finger", bodyname2="right_finger")
+    return spec.compile()
+
+
+def env_at_home(model: mujoco.MjModel) -> Environment:
+    """A fresh Environment (own MjData) of ``model`` at its home keyframe."""
+    env = Environment(model)
+    mujoco.mj_resetDataKeyframe(env.model, env.data, 0)
+    mujoco.mj_forward(env.model, env.data)
+    return env
 
 
 def reach(env, site_pos, q0=None) -> np.ndarray:

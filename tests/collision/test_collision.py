@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from helpers import reach
+from helpers import CAN_HALF_HEIGHT, TABLE_TOP, env_at_home, panda_tabletop, reach
 from mj_manipulator.collision.checker import (
     DEFAULT_PENETRATION_TOLERANCE,
     CollisionChecker,
@@ -19,11 +19,8 @@ from mj_manipulator.collision.checker import (
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.core.config import ArmConfig, KinematicLimits
 from mj_manipulator.model.arm import Arm
-from mj_manipulator.world.environment import Environment
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
-TABLE_TOP = 0.4
-CAN_RADIUS, CAN_HALF_HEIGHT = 0.03, 0.06
 #: The held can's centre sits this far below the grasp site, so its top clears the palm.
 CAN_BELOW_SITE = 0.03
 #: Found by random search: link5 presses ~4 mm into the hand, nothing else touches.
@@ -35,30 +32,14 @@ Q_HELD_HITS_ARM = np.array([0.842, 0.028, 0.18, -2.167, 0.457, -0.018, 0.965])
 @pytest.fixture(scope="module")
 def panda_model(panda):
     """Panda scene with a table, three free cans and a grasp site on the hand."""
-    spec = panda.spec()
-    table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, TABLE_TOP / 2])
-    table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
-    for i, (x, y) in enumerate([(0.5, -0.15), (0.5, 0.15), (0.65, 0.0)]):
-        can = spec.worldbody.add_body(name=f"can_{i}", pos=[x, y, TABLE_TOP + CAN_HALF_HEIGHT])
-        can.add_freejoint(name=f"can_{i}_joint")
-        can.add_geom(
-            name=f"can_{i}_geom",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[CAN_RADIUS, CAN_HALF_HEIGHT],
-            mass=0.3,
-        )
-    spec.body("hand").add_site(name="grasp_site", pos=[0.0, 0.0, 0.1034])
-    spec.add_exclude(bodyname1="left_finger", bodyname2="right_finger")
-    return spec.compile()
+    cans = {"can_0": (0.5, -0.15), "can_1": (0.5, 0.15), "can_2": (0.65, 0.0)}
+    return panda_tabletop(panda.spec(), cans)
 
 
 @pytest.fixture
 def env(panda_model):
     """A fresh Environment (own MjData) at the home keyframe."""
-    env = Environment(panda_model)
-    mujoco.mj_resetDataKeyframe(env.model, env.data, 0)
-    mujoco.mj_forward(env.model, env.data)
-    return env
+    return env_at_home(panda_model)
 
 
 def site_position(env, q) -> np.ndarray:

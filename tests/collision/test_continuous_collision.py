@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from helpers import reach
+from helpers import CAN_HALF_HEIGHT, TABLE_TOP, env_at_home, panda_tabletop, reach
 from mj_manipulator.collision.checker import CollisionChecker
 from mj_manipulator.collision.continuous import (
     ContinuousCollisionChecker,
@@ -15,11 +15,8 @@ from mj_manipulator.collision.continuous import (
     fcl_geometry,
 )
 from mj_manipulator.collision.grasp_manager import GraspManager
-from mj_manipulator.world.environment import Environment
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
-TABLE_TOP = 0.4
-CAN_HALF_HEIGHT = 0.06
 CAN_BELOW_SITE = 0.03
 #: link5 presses ~4 mm into the hand here (see test_collision.py).
 Q_SELF_COLLISION = np.array([2.407, 0.6, 1.118, -2.58, -2.759, 0.23, 2.691])
@@ -28,23 +25,10 @@ Q_SELF_COLLISION = np.array([2.407, 0.6, 1.118, -2.58, -2.759, 0.23, 2.691])
 @pytest.fixture(scope="module")
 def panda_model(panda):
     """Panda scene with a table, two free cans and a grasp site on the hand."""
-    spec = panda.spec()
-    table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, TABLE_TOP / 2])
-    table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
-    for i, y in enumerate((-0.15, 0.15)):
-        can = spec.worldbody.add_body(name=f"can_{i}", pos=[0.5, y, TABLE_TOP + CAN_HALF_HEIGHT])
-        can.add_freejoint(name=f"can_{i}_joint")
-        can.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, CAN_HALF_HEIGHT], mass=0.3)
-    spec.body("hand").add_site(name="grasp_site", pos=[0.0, 0.0, 0.1034])
-    spec.add_exclude(bodyname1="left_finger", bodyname2="right_finger")
-    return spec.compile()
+    return panda_tabletop(panda.spec(), {"can_0": (0.5, -0.15), "can_1": (0.5, 0.15)})
 
 
-def make_env(model) -> Environment:
-    env = Environment(model)
-    mujoco.mj_resetDataKeyframe(env.model, env.data, 0)
-    mujoco.mj_forward(env.model, env.data)
-    return env
+make_env = env_at_home
 
 
 def first_invalid_fraction(checker, q0, q1, samples=2001):

@@ -8,36 +8,20 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import env_at_home, panda_tabletop
 from mj_manipulator.collision.grasp_manager import GraspManager
-from mj_manipulator.world.environment import Environment
-
-CAN_RADIUS, CAN_HALF_HEIGHT = 0.03, 0.06
 
 
 @pytest.fixture(scope="module")
 def panda_model(panda):
     """Panda scene with a table, two free cans and a grasp site on the hand."""
-    spec = panda.spec()
-    table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, 0.2])
-    table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
-    for i, y in enumerate((-0.15, 0.15)):
-        can = spec.worldbody.add_body(name=f"can_{i}", pos=[0.5, y, 0.4 + CAN_HALF_HEIGHT])
-        can.add_freejoint(name=f"can_{i}_joint")
-        can.add_geom(
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[CAN_RADIUS, CAN_HALF_HEIGHT], mass=0.3
-        )
-    spec.body("hand").add_site(name="grasp_site", pos=[0.0, 0.0, 0.1034])
-    spec.add_exclude(bodyname1="left_finger", bodyname2="right_finger")
-    return spec.compile()
+    return panda_tabletop(panda.spec(), {"can_0": (0.5, -0.15), "can_1": (0.5, 0.15)})
 
 
 @pytest.fixture
 def env(panda_model):
     """A fresh Environment (own MjData) at the home keyframe."""
-    env = Environment(panda_model)
-    mujoco.mj_resetDataKeyframe(env.model, env.data, 0)
-    mujoco.mj_forward(env.model, env.data)
-    return env
+    return env_at_home(panda_model)
 
 
 def body_pose(model, data, name):

@@ -6,40 +6,28 @@ import mujoco
 import numpy as np
 import pytest
 
-from helpers import reach
+from helpers import TABLE_TOP, env_at_home, panda_tabletop, reach
 from mj_manipulator.collision import proximity_bounds
 from mj_manipulator.collision.checker import CollisionChecker
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.collision.proximity import ProximityQuery
-from mj_manipulator.world.environment import Environment
 from mj_manipulator.world.menagerie import menagerie_scene
 
 JOINTS = [f"joint{i}" for i in range(1, 8)]
-TABLE_TOP = 0.4
 
 
 @pytest.fixture(scope="module")
 def panda_model(panda_dir):
     """Panda scene with a table, a free can and a sphere obstacle; a grasp site on the hand."""
     spec = mujoco.MjSpec.from_file(str(menagerie_scene("franka_emika_panda")))
-    table = spec.worldbody.add_body(name="table", pos=[0.55, 0.0, TABLE_TOP / 2])
-    table.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.25, 0.4, 0.2])
     ball = spec.worldbody.add_body(name="ball", pos=[0.3, 0.35, 0.6])
     ball.add_geom(name="ball_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.05, 0, 0])
-    can = spec.worldbody.add_body(name="can", pos=[0.5, -0.25, TABLE_TOP + 0.06])
-    can.add_freejoint(name="can_joint")
-    can.add_geom(name="can_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.03, 0.06, 0])
-    spec.body("hand").add_site(name="grasp_site", pos=[0.0, 0.0, 0.1034])
-    spec.add_exclude(bodyname1="left_finger", bodyname2="right_finger")
-    return spec.compile()
+    return panda_tabletop(spec, {"can": (0.5, -0.25)})
 
 
 @pytest.fixture
 def env(panda_model):
-    env = Environment(panda_model)
-    mujoco.mj_resetDataKeyframe(env.model, env.data, 0)
-    mujoco.mj_forward(env.model, env.data)
-    return env
+    return env_at_home(panda_model)
 
 
 @pytest.fixture

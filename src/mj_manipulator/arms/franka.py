@@ -32,6 +32,13 @@ FRANKA_ACCELERATION_LIMITS = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
 FRANKA_EE_SITE = "grasp_site"
 FRANKA_BASE_BODY = "link0"
 FRANKA_GRIPPER_ACTUATOR = "actuator8"
+#: The wrist actuators (12 N m force limit) and the servo damping the bundled setup gives
+#: them (N m s/rad). The Menagerie's 200 makes ``kd * timestep / M`` 3.75 on joint 7
+#: (0.107 kg m² with armature) at a 2 ms step: when a fast start saturates the actuator, the
+#: damping turns explicit, and explicit damping is unstable above 2 (a ±12 N m limit cycle).
+#: 100 gives 1.87, a damping ratio of about 3.4 against kp = 2000.
+FRANKA_WRIST_ACTUATORS = ("actuator5", "actuator6", "actuator7")
+FRANKA_WRIST_SERVO_KD = 100.0
 FRANKA_GRIPPER_TENDON = "split"
 FRANKA_FINGER_BODIES = ("left_finger", "right_finger")
 #: Control value of the Menagerie gripper actuator when fully open / fully closed.
@@ -69,6 +76,20 @@ def add_franka_ee_site(
 def add_franka_gravcomp(spec: mujoco.MjSpec, prefix: str = "") -> int:
     """Enable gravity compensation on the whole Panda subtree; returns the number of bodies."""
     return add_subtree_gravcomp(spec, prefix + FRANKA_BASE_BODY)
+
+
+def set_franka_wrist_damping(
+    spec: mujoco.MjSpec, kd: float = FRANKA_WRIST_SERVO_KD, prefix: str = ""
+) -> None:
+    """Set the servo damping of the wrist actuators (see ``FRANKA_WRIST_SERVO_KD``)."""
+    kd = positive(kd, "kd")
+    for name in FRANKA_WRIST_ACTUATORS:
+        actuator = spec.actuator(prefix + name)
+        if actuator is None:
+            raise ValueError(f"the spec has no actuator named {prefix + name!r}")
+        bias = np.array(actuator.biasprm, dtype=float)
+        bias[2] = -kd  # position servo: force = kp * ctrl - kp * q - kd * qdot
+        actuator.biasprm = bias
 
 
 def add_franka_finger_exclude(spec: mujoco.MjSpec, prefix: str = "") -> None:

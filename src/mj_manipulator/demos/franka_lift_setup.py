@@ -35,7 +35,6 @@ from mj_manipulator.arms.franka import (
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.demos.franka_setup import (
     FRANKA_MODEL,
-    FRANKA_TIMESTEP,
     FRANKA_WORKTOP_CENTRE,
     FRANKA_WORKTOP_SIZE,
 )
@@ -59,6 +58,9 @@ from mj_manipulator.world.objects import get_object_type
 
 logger = logging.getLogger(__name__)
 
+#: Physics timestep of the lift robot (s): 1 kHz, at which its lift servo and the
+#: Menagerie's wrist servo gains were measured (see ``demos/franka_setup.py`` for 2 ms).
+FRANKA_LIFT_TIMESTEP = 0.001
 #: Name of the lift joint, its servo and the LinearBase entity.
 LIFT_JOINT = "lift"
 LIFT_ACTUATOR = "lift_servo"
@@ -182,7 +184,7 @@ def _franka_spec(model: str) -> mujoco.MjSpec:
     add_franka_finger_exclude(spec)
     add_franka_pad_friction(spec)
     stiffen_finger_contacts(spec, ["left_finger", "right_finger"])
-    spec.option.timestep = FRANKA_TIMESTEP
+    spec.option.timestep = FRANKA_LIFT_TIMESTEP
     return spec
 
 

@@ -22,6 +22,7 @@ from mj_manipulator.arms.franka import (
     add_franka_pad_friction,
     create_franka_arm,
     fix_franka_grip_force,
+    set_franka_wrist_damping,
 )
 from mj_manipulator.collision.grasp_manager import GraspManager
 from mj_manipulator.demos.setup_common import (
@@ -40,8 +41,9 @@ logger = logging.getLogger(__name__)
 #: Worktop surface centre in the robot base frame (m) and its size (x away, y across).
 FRANKA_WORKTOP_CENTRE = (0.5, 0.0, 0.10)
 FRANKA_WORKTOP_SIZE = (0.40, 0.60)
-#: Physics timestep of the bundled Franka (s).
-FRANKA_TIMESTEP = 0.001
+#: Physics timestep of the bundled Franka (s): the Menagerie's 2 ms, with the wrist servo
+#: damping of ``arms.franka.FRANKA_WRIST_SERVO_KD``.
+FRANKA_TIMESTEP = 0.002
 
 
 class FrankaRobot(TabletopRobot):
@@ -68,9 +70,10 @@ def build_franka_robot(
     add_franka_finger_exclude(spec)
     add_franka_pad_friction(spec)
     stiffen_finger_contacts(spec, ["left_finger", "right_finger"])
-    # 1 kHz physics (the real Panda's control rate). At Menagerie's 2 ms the wrist servos
-    # (kd = 200, 12 Nm force limit) go unstable whenever a fast start saturates them:
-    # kd * h / inertia = 3.75 > 2 once the force is clamped and the damping turns explicit.
+    # 500 Hz physics. With the Menagerie's wrist damping (kd = 200, 12 Nm force limit) the
+    # wrist servos go unstable whenever a fast start saturates them: kd * h / inertia = 3.75
+    # > 2 once the force is clamped and the damping turns explicit; kd = 100 keeps it at 1.87.
+    set_franka_wrist_damping(spec)
     spec.option.timestep = FRANKA_TIMESTEP
 
     # 2. Add a worktop surface so the scenario system knows where to scatter objects.

@@ -31,7 +31,11 @@ from mj_manipulator.arms import (
     create_xarm7_arm,
     fix_franka_grip_force,
 )
-from mj_manipulator.arms.franka import FRANKA_VELOCITY_LIMITS
+from mj_manipulator.arms.franka import (
+    FRANKA_VELOCITY_LIMITS,
+    FRANKA_WRIST_SERVO_KD,
+    set_franka_wrist_damping,
+)
 from mj_manipulator.grippers.franka import FRANKA_FINGER_LENGTH, FRANKA_PALM_OFFSET_FROM_HAND
 from mj_manipulator.model.arm import Arm
 from mj_manipulator.world.environment import Environment
@@ -272,6 +276,20 @@ class TestModelHelpers:
         assert count == changed
         with pytest.raises(ValueError, match="sliding"):
             add_franka_pad_friction(spec, sliding=0.0)
+
+    def test_wrist_damping_sets_only_the_wrist_servos(self, panda):
+        before = panda.spec().compile()
+        spec = panda.spec()
+        set_franka_wrist_damping(spec)
+        model = spec.compile()
+        kd = -model.actuator_biasprm[:7, 2]
+        np.testing.assert_allclose(kd[4:], FRANKA_WRIST_SERVO_KD)
+        np.testing.assert_allclose(kd[:4], -before.actuator_biasprm[:4, 2])
+        np.testing.assert_allclose(model.actuator_gainprm[:7, 0], before.actuator_gainprm[:7, 0])
+        with pytest.raises(ValueError, match="kd"):
+            set_franka_wrist_damping(spec, kd=0.0)
+        with pytest.raises(ValueError, match="no actuator named 'left/actuator5'"):
+            set_franka_wrist_damping(spec, prefix="left/")
 
 
 def _is_descendant(model, body, root):
